@@ -51,6 +51,21 @@ add_library(rgbdhand
   src/skin/formulas.cpp
   src/skin/detector.cpp
   src/skin/training.cpp
+  # hands: the hand result and its shape (issue 5)
+  src/hand.cpp
+  src/hand_shape.cpp
+  # segmentation: src/segmentation/*.cpp files, one per line (issue 5)
+  src/segmentation/segmentation.cpp
+  src/segmentation/people.cpp
+  src/segmentation/hands.cpp
+  # pointing: pointing rays, planes, hand states (issue 7)
+  src/pointing.cpp
+  # gestures: src/gesture/*.cpp files, one per line (issue 6)
+  src/gesture/features.cpp
+  src/gesture/femd.cpp
+  src/gesture/moments.cpp
+  src/gesture/tree.cpp
+  src/gesture/classifier.cpp
 )
 add_library(rgbdhand::rgbdhand ALIAS rgbdhand)
 # Per-pixel kernels: -O3 for loop vectorisation, and -fno-trapping-math so that the compiler may
@@ -78,6 +93,12 @@ add_library(rgbdhand_io
   src/io/ground_truth_io.cpp
   # skin: src/io/*.cpp files for skin models/manifests (issue 4)
   src/io/skin_io.cpp
+  # gestures: gesture manifests (issues 5, 6)
+  src/io/gesture_manifest.cpp
+  # segmentation: src/io/*.cpp for hand results (issue 5)
+  src/io/hand_json.cpp
+  # gestures: src/io/*.cpp for gesture models (issue 6)
+  src/io/gesture_model_io.cpp
 )
 add_library(rgbdhand::io ALIAS rgbdhand_io)
 set_target_properties(rgbdhand_io PROPERTIES EXPORT_NAME io POSITION_INDEPENDENT_CODE ON)

@@ -8,6 +8,14 @@ add_executable(rgbdhand_bench
   synth_bench.cpp
   # skin: skin_bench.cpp (issue 4)
   skin_bench.cpp
+  # hands: hand_shape_bench.cpp (issue 5)
+  hand_shape_bench.cpp
+  # segmentation: segmentation_bench.cpp (issue 5)
+  segmentation_bench.cpp
+  # pointing: pointing_bench.cpp (issue 7)
+  pointing_bench.cpp
+  # gestures: gesture_bench.cpp (issue 6)
+  gesture_bench.cpp
 )
 target_link_libraries(rgbdhand_bench PRIVATE rgbdhand rgbdhand_io benchmark::benchmark opencv_rgbd)
 target_include_directories(rgbdhand_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)

@@ -20,6 +20,16 @@ add_executable(rgbdhand_tests
   # skin: skin_*_test.cpp (issue 4)
   skin_test.cpp
   skin_io_test.cpp
+  # hands: hand_shape_test.cpp, gesture_manifest_test.cpp (issue 5)
+  hand_shape_test.cpp
+  gesture_manifest_test.cpp
+  # segmentation: segmentation_*_test.cpp (issue 5)
+  segmentation_test.cpp
+  # pointing: pointing_test.cpp (issue 7)
+  pointing_test.cpp
+  # gestures: gesture_*_test.cpp (issue 6)
+  gesture_test.cpp
+  gesture_classifier_test.cpp
 )
 target_link_libraries(rgbdhand_tests PRIVATE rgbdhand rgbdhand_io GTest::gtest_main GTest::gmock opencv_imgcodecs opencv_calib3d nlohmann_json::nlohmann_json)
 target_include_directories(rgbdhand_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -16,6 +16,12 @@ add_executable(rgbdhand_cli
   # skin: cmd_skin.cpp and friends (issue 4)
   cmd_parents.cpp
   cmd_skin.cpp
+  # segmentation: cmd_segment.cpp and friends (issue 5)
+  cmd_segment.cpp
+  # pointing: cmd_pointing.cpp (issue 7)
+  cmd_pointing.cpp
+  # gestures: cmd_gesture.cpp and friends (issue 6)
+  cmd_gesture.cpp
 )
 set_target_properties(rgbdhand_cli PROPERTIES OUTPUT_NAME rgbdhand RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 target_link_libraries(rgbdhand_cli PRIVATE rgbdhand rgbdhand_io CLI11::CLI11 nlohmann_json::nlohmann_json)

@@ -66,5 +66,8 @@ void AddSynthCommand(CLI::App& app, const GlobalOptions& g);  // synth (issue 3)
 CLI::App* TrainCommand(CLI::App& app);  // the `train` parent (created on first use); children: skin, ...
 CLI::App* EvalCommand(CLI::App& app);   // the `eval` parent (created on first use); children: skin, ...
 void AddSkinCommands(CLI::App& app, const GlobalOptions& g);  // skin, train skin, eval skin (issue 4)
+void AddSegmentCommands(CLI::App& app, const GlobalOptions& g);  // segment, eval segment (issue 5)
+void AddGestureCommands(CLI::App& app, const GlobalOptions& g);  // curve, train/eval gestures (issue 6)
+void AddPointingCommands(CLI::App& app, const GlobalOptions& g);  // eval pointing (issue 7)
 
 }  // namespace rgbdhand::cli

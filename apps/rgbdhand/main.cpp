@@ -30,6 +30,9 @@ int main(int argc, char** argv) {
   AddViewCommand(app, g);
   AddSynthCommand(app, g);
   AddSkinCommands(app, g);
+  AddSegmentCommands(app, g);
+  AddGestureCommands(app, g);
+  AddPointingCommands(app, g);
 
   try {
     app.parse(argc, argv);

@@ -1,0 +1,76 @@
+// Pointing (issue 7): one pointing hand of a synthetic Kinect v2 frame (512x424, noise on) to a
+// ray, per method, one core. Target: <= 0.2 ms per pointing hand.
+
+#include <benchmark/benchmark.h>
+#include <opencv2/imgproc.hpp>
+
+#include "rgbdhand/hand_shape.h"
+#include "rgbdhand/pointing.h"
+#include "rgbdhand/synth.h"
+
+namespace rgbdhand {
+namespace {
+
+struct PointingScene {
+  std::vector<HandObservation> hands;
+  std::vector<RgbdFrame> frames;
+};
+
+const PointingScene& Scene() {
+  static const PointingScene scene = [] {
+    PointingScene s;
+    SynthParams params;
+    params.frames = 40;
+    params.gestures = {Gesture::kPoint};
+    const SynthSequence seq(params, PresetCalibration(CameraPreset::kKinectV2), 2);
+    for (int i = 0; i < seq.size(); i += 4) {
+      SynthFrame f = seq.Render(i);
+      for (const HandGroundTruth& h : f.ground_truth.hands) {
+        const cv::Mat gt = f.hand_mask == h.id;
+        const cv::Rect box = cv::boundingRect(gt);
+        if (box.area() == 0) continue;
+        auto hand = DescribeHand(gt(box), box, {f.frame.depth, f.frame.depth_unit_m, f.frame.calibration.depth});
+        if (!hand) continue;
+        s.hands.push_back(*hand);
+        s.frames.push_back(f.frame);
+      }
+    }
+    return s;
+  }();
+  return scene;
+}
+
+void BM_EstimatePointing(benchmark::State& state) {
+  const PointingScene& s = Scene();
+  const PointingParams params{.method = static_cast<PointingMethod>(state.range(0))};
+  state.SetLabel(ToString(params.method));
+  size_t i = 0;
+  for (auto _ : state) {
+    const RgbdFrame& f = s.frames[i];
+    benchmark::DoNotOptimize(EstimatePointing(s.hands[i], f.depth, f.depth_unit_m, f.calibration.depth, params));
+    i = (i + 1) % s.hands.size();
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_EstimatePointing)->DenseRange(0, 2)->Unit(benchmark::kMicrosecond);
+
+void BM_FitDominantPlane(benchmark::State& state) {
+  const RgbdFrame& f = Scene().frames[0];
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(FitDominantPlane(f.depth, f.depth_unit_m, f.calibration.depth));
+  }
+}
+BENCHMARK(BM_FitDominantPlane)->Unit(benchmark::kMillisecond);
+
+void BM_MarchRay(benchmark::State& state) {
+  const PointingScene& s = Scene();
+  const RgbdFrame& f = s.frames[0];
+  const PointingEstimate e = EstimatePointing(s.hands[0], f.depth, f.depth_unit_m, f.calibration.depth);
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(MarchRay(e.origin_m, e.direction, f.depth, f.depth_unit_m, f.calibration.depth));
+  }
+}
+BENCHMARK(BM_MarchRay)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+}  // namespace rgbdhand

@@ -1,0 +1,109 @@
+#pragma once
+
+/// \file hand_shape.h
+/// From a rough hand region (a binary mask that may hold the forearm, holes and specks) to a
+/// described hand: the de-noised mask cut at the wrist, its contour, palm centre and radius, and
+/// metric size when depth is metric (issue 5). Used by the segmentation methods on depth frames
+/// and directly on ready-made hand silhouettes (dataset crops).
+
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "rgbdhand/camera.h"
+#include "rgbdhand/hand.h"
+
+namespace rgbdhand {
+
+enum class PalmCenterMethod {
+  kDistanceTransform,  ///< The maximum of the distance transform of the hand mask.
+  kErosion,            ///< Erode until the region left is small (the contour paper); its centroid.
+};
+std::string ToString(PalmCenterMethod method);  ///< "dt", "erosion"
+std::optional<PalmCenterMethod> PalmCenterMethodFromString(std::string_view name);
+
+struct HandShapeParams {
+  int closing_kernel_px = 5;       ///< Closing (dilate, then erode) with an ellipse this wide; 0 = off; odd, 0..31.
+                                   ///< DescribeHand caps it at 0.4 palm radii (>= 3) so that the gaps
+                                   ///< between the fingers of a far, small hand stay open.
+  double min_chain_fraction = 0.25;  ///< Contour de-noising: contour chains shorter than this fraction of the
+                                     ///< longest one are dropped (the longest is always kept); 0..1.
+  bool keep_only_longest = true;   ///< Keep only the region of the longest contour chain.
+  bool fill_holes = true;          ///< Fill holes inside the kept regions.
+  int min_blob_area_px = 30;       ///< Regions smaller than this are dropped; >= 0.
+  PalmCenterMethod palm_center = PalmCenterMethod::kDistanceTransform;
+  /// kDistanceTransform: the centre is the middle of the plateau of near-maximal inscribed circles,
+  /// the pixels whose distance is at least this fraction of the maximum (a palm is longer than wide,
+  /// so its largest inscribed circle can slide along it, and the plain maximum drifts to the finger
+  /// roots); 1 = the plain maximum. (0, 1].
+  double dt_plateau_fraction = 0.9;
+  /// The reported palm centre is moved this many palm radii from the chosen centre towards the
+  /// wrist, along the hand axis. A hand's silhouette is widest across the knuckles (the finger roots
+  /// widen it), so its largest inscribed circle sits nearer the knuckles than the middle of the palm
+  /// (wrist to knuckles) where the synthetic ground truth, and anatomy, put the centre; 0 = no shift.
+  /// The default is measured on the synthetic scenes (docs/segmentation.md). 0..1.
+  double palm_center_wrist_shift_palm_radii = 0.45;
+  /// The palm centre in metres lies this far behind the palm surface seen at the centre pixel, along
+  /// the viewing ray (half a palm's thickness); 0 = on the surface. 0..0.1 m.
+  double palm_depth_offset_m = 0.015;
+  double erosion_stop_fraction = 0.05;  ///< kErosion: stop when the region is below this fraction of the
+                                        ///< original area (or would vanish); (0, 1).
+  bool cut_wrist = true;           ///< Remove the forearm.
+  double wrist_cut_palm_radii = 1.5;  ///< The cut is perpendicular to the hand axis, this many palm
+                                      ///< radii from the palm centre on the forearm side; 0.5..4.
+  double min_forearm_palm_radii = 0.3;  ///< No cut (wrist_found = false) when the mask extends less than
+                                        ///< this beyond the cut line and the forearm side is known (an arm
+                                        ///< hint, or the mask touches the frame border); >= 0.
+  double min_forearm_palm_radii_unhinted = 1.2;  ///< The same when the side is inferred from the shape
+                                                 ///< alone (the mask may end at the wrist); >= 0.
+
+  std::vector<std::string> Validate() const;
+};
+
+/// Contour-length de-noising and clean-up of a binary mask (CV_8UC1, non-zero = in): closing,
+/// 8-connected outer contours, the short chains dropped (or all but the longest), holes filled,
+/// small blobs dropped. Returns a CV_8UC1 0/255 mask of the same size. May be an ROI; not modified.
+cv::Mat CleanHandMask(const cv::Mat& mask, const HandShapeParams& params = {});
+
+struct PalmCenter {
+  cv::Point2d px{0, 0};
+  double radius_px = 0;  ///< Distance from px to the nearest background pixel.
+  bool found = false;    ///< False for an empty mask.
+};
+/// Distance-transform maximum (cv::distanceTransform, L2, exact): the pixel nearest the centroid
+/// of the pixels whose distance is at least `plateau_fraction` of the maximum (1 = of the tied
+/// maxima only). Radius = the distance at that pixel.
+PalmCenter PalmCenterByDistanceTransform(const cv::Mat& mask, double plateau_fraction = 1.0);
+/// Iterative erosion with a 3x3 cross until the region left is below `stop_fraction` of the area
+/// (or the next erosion would empty it); the centroid of what is left. Radius from the distance
+/// transform at that point.
+PalmCenter PalmCenterByErosion(const cv::Mat& mask, double stop_fraction = 0.05);
+
+/// Where the depth of a hand comes from, for the metric measures.
+struct HandDepth {
+  cv::Mat depth;              ///< CV_16UC1 full depth frame (0 = invalid); empty = no depth at all.
+  double depth_unit_m = 0;    ///< Metres per unit; <= 0 = relative depth (no metric measures).
+  CameraIntrinsics intrinsics;  ///< Of the depth camera (used when depth_unit_m > 0).
+};
+
+/// Describes a hand region. `mask` is CV_8UC1 (non-zero = in) of `bbox_px`'s size, placed at
+/// bbox_px in the depth image (pass bbox {0, 0, cols, rows} for a whole-image mask). It is cleaned
+/// (CleanHandMask), the palm centre found, the wrist cut, and the result described.
+/// The forearm side is found along the principal axis of the mask through the palm centre (the
+/// distance-transform maximum): towards `arm_hint_px` when given (a depth-image point on the
+/// forearm side, for example where the region joins the rest of the person); else, when
+/// `depth.depth` is empty (a dataset crop, where the arm enters from the border), towards where the
+/// mask touches the crop's border; else away from the fingers (what an opening with a disc of a palm
+/// radius removes, when that is a fair share of the mask); else towards an end cut flat like an arm
+/// (one wide run at its extremity, where fingers end in narrow tips); else the end reaching farther.
+/// The cut is perpendicular to the axis at wrist_cut_palm_radii palm radii from the centre; the
+/// palm centre and radius are then measured again on the cut mask.
+/// Returns nullopt when nothing is left after cleaning.
+std::optional<HandObservation> DescribeHand(const cv::Mat& mask, const cv::Rect& bbox_px,
+                                            const HandDepth& depth, const HandShapeParams& params = {},
+                                            std::optional<cv::Point2d> arm_hint_px = std::nullopt);
+
+}  // namespace rgbdhand

@@ -1,0 +1,241 @@
+#pragma once
+
+/// \file segmentation.h
+/// People and hands from an RGB-D frame (issue 5): people as depth layers (depth-histogram peaks and
+/// region growing), hand candidates (nearest point, nearest skin point in 3D), hand regions by one
+/// of five methods, optionally fused with a skin mask, then described (hand_shape.h).
+/// docs/segmentation.md gives each method's pros and cons.
+
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "rgbdhand/frame.h"
+#include "rgbdhand/hand.h"
+#include "rgbdhand/hand_shape.h"
+
+namespace rgbdhand {
+
+enum class SegmentMethod {
+  kBand,        ///< Depth band around the hand's depth, within half a body length (contour paper, Alg. 1).
+  kRect,        ///< Rectangle around the palm, depth within T of the palm's (fusion paper, formula 10).
+  kSphere,      ///< Points within a radius of the nearest point, in 3D.
+  kGrow,        ///< Seed growing from the nearest point while depth steps are small.
+  kSphereGrow,  ///< Growing confined to the sphere.
+};
+std::string ToString(SegmentMethod method);  ///< band, rect, sphere, grow, sphere-grow
+std::optional<SegmentMethod> SegmentMethodFromString(std::string_view name);
+std::vector<std::string> SegmentMethodNames();
+
+/// One person: a grown depth layer of person size.
+struct Person {
+  int id = 0;             ///< 1..n in this frame.
+  cv::Rect bbox_px;       ///< Of `mask` in the depth image.
+  cv::Mat mask;           ///< CV_8UC1 of bbox_px's size, 255 = this person.
+  double depth_m = kNaN;  ///< Median depth (metres; NaN for relative depth).
+  double depth_units = 0; ///< Median depth in the frame's units.
+  int area_px = 0;
+  bool full_size = true;  ///< false: no person-sized layer was found and this is the nearest layer
+                          ///< standing in for one (a hand crop, a hand before an empty room).
+};
+
+/// Floor (and ceiling) removal before the people are grown: RANSAC plane fits on a grid of 3D
+/// points, planes whose normal is near the camera's vertical axis. Metric depth only.
+struct PlaneRemovalParams {
+  bool enabled = true;               ///< Remove near-horizontal planes (floor, ceiling, table tops).
+  int max_planes = 2;                ///< Planes removed at most; 0..5.
+  double max_tilt_deg = 35;          ///< Normal within this of the image's vertical axis; 0..90.
+  double inlier_m = 0.03;            ///< Point-to-plane distance of an inlier, metres; (0, 0.5].
+  double min_inlier_fraction = 0.04; ///< A plane needs this fraction of the sampled points; (0, 1).
+  int iterations = 150;              ///< RANSAC hypotheses per plane; 1..10000.
+  int sample_step_px = 4;            ///< Grid step of the sampled points, pixels; 1..32.
+  std::vector<std::string> Validate() const;
+};
+
+/// People as grown depth layers (the surveillance thesis): histogram of valid depths, smoothed,
+/// peaks where a bin exceeds both neighbours, a region grown from each peak's densest point.
+/// Sizes in metres apply to metric depth; the `_units`/`_fraction` fields to relative depth.
+struct PersonParams {
+  double min_depth_m = 0.2;        ///< Valid depth range, metres; >= 0.
+  double max_depth_m = 8.0;        ///< > min_depth_m.
+  double bin_width_m = 0.10;       ///< Histogram bin, metres; (0, 2].
+  double bin_width_units = 6;      ///< Relative depth: bin in depth units; >= 1.
+  int smooth_radius_bins = 1;      ///< Box smoothing of the histogram, bins either side; 0..10.
+  int min_peak_px = 150;           ///< A peak needs this many pixels in its bin; >= 1.
+  int max_peaks = 12;              ///< Peaks grown at most (largest first); 1..64.
+  int density_cell_px = 8;         ///< Densest point: cell of the layer's density map, pixels; 1..64.
+  double grow_step_m = 0.03;       ///< Region growing: largest depth step between 4-neighbours, metres; > 0.
+  double grow_step_units = 4;      ///< Relative depth: the same in depth units; > 0.
+  double min_area_m2 = 0.15;       ///< A person covers at least this (metric); > 0.
+  double min_height_m = 0.45;      ///< Bounding-box height at least this, metres; > 0.
+  double max_width_m = 1.8;        ///< Wider layers (walls) are not people, metres; > min.
+  double max_height_m = 2.4;       ///< Taller layers (side walls) are not people, metres.
+  double max_depth_extent_m = 1.3; ///< 5th..95th percentile depth spread at most, metres; > 0.
+  double min_plane_rms_m = 0.02;    ///< Flatter layers (walls, doors) are not people: RMS distance from
+                                   ///< their best plane below this, metres; 0 = no test.
+  double min_area_fraction = 0.03; ///< Relative depth: a person covers this fraction of the image; (0, 1].
+  double max_area_fraction = 0.85; ///< Relative depth: at most this fraction; (min, 1].
+  double attach_margin_m = 0.3;     ///< Smaller layers nearer than a person and within this of its box
+                                   ///< join it (an arm cut off by a depth jump), metres; >= 0.
+  double attach_margin_fraction = 0.05;  ///< Relative depth: the margin as a fraction of the image height.
+  int min_part_px = 40;            ///< Smaller grown layers are noise; >= 1.
+  int max_people = 4;              ///< People kept at most (largest first); 1..32.
+  std::vector<std::string> Validate() const;
+};
+
+/// Hand candidates: the nearest point of each person (or the nearest skin point).
+struct CandidateParams {
+  int max_hands_per_person = 2;      ///< 1 or 2.
+  int max_hands_per_person_relative = 1;  ///< Relative depth: 1 or 2 (no metric cue tells a second hand
+                                          ///< from a forearm there, so one by default).
+  int robust_window_px = 5;          ///< Median window applied before the nearest point is taken; 1, 3 or 5.
+  double min_protrusion_m = 0.12;    ///< A hand of a person-sized layer is this much nearer than the
+                                     ///< layer's median depth, metres; >= 0.
+  double min_protrusion_units = 8;   ///< Relative depth: the same in depth units; >= 0.
+  double second_protrusion_m = 0.06; ///< The second hand of a person: this much in front, metres; >= 0.
+  int max_attempts = 3;              ///< Candidates tried per person for its first hand (the next nearest
+                                     ///< point after a region that is not hand-like); 1..10.
+  double arm_exclusion_m = 0.35;     ///< The second hand is not on the first one's arm: the arm grown from
+                                     ///< the first hand over smooth depth within this radius, metres; > 0.
+  double arm_end_gap_m = 0.12;       ///< Metric: the first candidate moves to the end of its arm when that
+                                     ///< end is this much farther from the body's centre; > 0.
+  double max_below_top_m = 0.8;      ///< Metric: a hand is at most this far below the top of its person
+                                     ///< (raised hands; the hanging hand is not reported); > 0.
+  double separation_m = 0.22;        ///< The second hand is outside this sphere around the first, metres; > 0.
+  double separation_fraction = 0.25; ///< Relative depth: outside this fraction of the image height; (0, 1].
+  int min_hand_px = 40;              ///< The region found around a candidate needs this many pixels; >= 1.
+  double min_hand_area_m2 = 0.002;   ///< Metric: and this area; >= 0.
+  int min_skin_px = 15;              ///< Skin candidates: skin pixels of a person needed; >= 1.
+  double max_palm_radius_m = 0.06;   ///< Hand-like: the palm radius at most this, metres; > 0.
+  double max_palm_radius_fraction = 0.2;  ///< Relative depth: as a fraction of the image height; (0, 1].
+  double max_hand_area_m2 = 0.08;    ///< Hand-like: the (wrist-cut) area at most this, m^2; > 0.
+  int max_exit_sectors = 6;          ///< Hand-like: the rough region leaves its ROI (border or sphere shell)
+                                     ///< in at most this many of 16 directions (a forearm: 1..3); 0..16.
+  std::vector<std::string> Validate() const;
+};
+
+/// `band`: [d0 - offset, d0 + offset] within half a body length of the hand (contour paper, Alg. 1).
+struct BandParams {
+  double offset_m = 0.12;            ///< Band half width, metres; > 0.
+  double offset_units = 14;          ///< Relative depth: in depth units; > 0.
+  double half_body_m = 0.25;         ///< Radius in the image, as metres at the hand's depth; > 0.
+  double half_body_fraction = 0.35;  ///< Relative depth: radius as a fraction of the image height; (0, 1].
+  std::vector<std::string> Validate() const;
+};
+
+/// `rect`: a rectangle centred on the palm, depth within T of the palm's (fusion paper, formula 10;
+/// its T = 1000 Kinect units is far too wide for a hand before a body and is not the default).
+struct RectParams {
+  double half_size_m = 0.16;         ///< Half side of the rectangle at the hand's depth, metres; > 0.
+  double half_size_fraction = 0.3;   ///< Relative depth: as a fraction of the image height; (0, 1].
+  double threshold_m = 0.12;         ///< T, metres; > 0.
+  double threshold_units = 14;       ///< Relative depth: T in depth units; > 0.
+  std::vector<std::string> Validate() const;
+};
+
+/// `sphere`: points within a radius of the nearest point in 3D. For relative depth an ellipsoid:
+/// radius_fraction of the image height in the image, radius_units in depth.
+struct SphereParams {
+  double radius_m = 0.14;          ///< Metres; (0, 1].
+  double radius_fraction = 0.3;    ///< Relative depth: image radius as a fraction of the height; (0, 1].
+  double radius_units = 20;        ///< Relative depth: depth radius in units; > 0.
+  std::vector<std::string> Validate() const;
+};
+
+/// `grow` (and `sphere-grow`, confined to the sphere): seed growing from the nearest point.
+struct GrowParams {
+  double step_m = 0.025;           ///< Largest depth step between 4-neighbours, metres; > 0.
+  double step_units = 3;           ///< Relative depth: in depth units; > 0.
+  double max_radius_m = 0.20;      ///< grow: the growing is confined to this radius (its ROI), metres; > 0.
+  double max_radius_fraction = 0.4;///< Relative depth: as a fraction of the image height; (0, 1].
+  std::vector<std::string> Validate() const;
+};
+
+/// Skin fusion: the region is intersected with the (dilated) skin mask mapped into the depth frame.
+struct FuseParams {
+  int skin_dilate_px = 3;            ///< Dilation of the mapped skin mask (registration slack); 0..31.
+  double min_kept_fraction = 0.2;    ///< Fall back to the depth region when skin keeps less than this; 0..1.
+  std::vector<std::string> Validate() const;
+};
+
+struct SegmentationParams {
+  SegmentMethod method = SegmentMethod::kSphere;  ///< The method; sphere did best (docs/segmentation.md).
+  bool find_people = true;         ///< false: the whole valid frame is one person.
+  PlaneRemovalParams planes;
+  PersonParams people;
+  CandidateParams candidates;
+  BandParams band;
+  RectParams rect;
+  SphereParams sphere;
+  GrowParams grow;
+  FuseParams fuse;
+  HandShapeParams shape;           ///< De-noising, palm centre and wrist cut (hand_shape.h).
+  int fill_edge_holes_px = 1;      ///< Depth holes within this of a region join it (silhouette losses); 0..5.
+  std::vector<std::string> Validate() const;
+};
+
+/// One hand candidate (before the region is cut out).
+struct HandCandidate {
+  int person_id = 0;
+  cv::Point px{0, 0};              ///< Depth-image pixel.
+  double depth_units = 0;          ///< Robust depth there, depth units.
+  cv::Point3d point_m{kNaN, kNaN, kNaN};  ///< Metric only.
+  bool from_skin = false;          ///< Chosen as the nearest skin point.
+  bool full_size_person = true;    ///< Its person is a person-sized layer (Person::full_size).
+};
+
+struct SegmentationTimings {
+  double people_ms = 0;    ///< First pass: planes, histogram, growing.
+  double hands_ms = 0;     ///< Candidates, regions, description (ROIs only).
+};
+
+struct SegmentationResult {
+  std::vector<Person> people;
+  std::vector<HandObservation> hands;  ///< Ids 1..n; person_id set.
+  std::vector<HandCandidate> candidates;  ///< The candidates that became hands, same order.
+  cv::Mat person_labels;   ///< CV_8UC1 at depth size: person id, 0 = none.
+  SegmentationTimings timings;
+};
+
+/// People of a depth frame. \param depth CV_16UC1 at calibration.depth's size (0 = invalid).
+/// `depth_unit_m` <= 0 means relative depth.
+/// \return people, largest first, ids 1..n; empty when there is no valid depth.
+/// \throws InvalidArgument on a wrong type, a size mismatch or invalid params.
+std::vector<Person> SegmentPeople(const cv::Mat& depth, double depth_unit_m, const CameraIntrinsics& k,
+                                  const SegmentationParams& params = {});
+
+/// The skin mask of the colour frame (CV_8UC1, non-zero = skin) brought into the depth frame through
+/// the calibration (each valid depth pixel's 3D point projected into the colour camera). With
+/// relative depth the colour is assumed registered and only scaled.
+/// \return CV_8UC1 0/255 of `roi`'s size (the whole depth frame when roi is empty).
+cv::Mat SkinMaskAtDepth(const cv::Mat& depth, double depth_unit_m, const RgbdCalibration& calibration,
+                        const cv::Mat& skin_mask_color, cv::Rect roi = {});
+
+/// A hand's mask (in the depth frame) mapped into the colour frame: CV_8UC1 0/255 at colour size.
+cv::Mat HandMaskToColor(const HandObservation& hand, const cv::Mat& depth, double depth_unit_m,
+                        const RgbdCalibration& calibration);
+
+/// The segmenter: people, candidates, one method's region per candidate, DescribeHand.
+/// Immutable after construction; Segment() is const and thread-safe.
+class HandSegmenter {
+ public:
+  /// \throws InvalidArgument when params.Validate() reports problems.
+  explicit HandSegmenter(const SegmentationParams& params = {});
+  /// \param frame  depth CV_16UC1 (0 = invalid) at frame.calibration.depth's size;
+  ///               frame.depth_unit_m <= 0 = relative depth (thresholds in units, metric fields NaN).
+  /// \param skin_mask_color  CV_8UC1 at the colour size (non-zero = skin); empty = no skin: candidates
+  ///               from depth only and no fusion. Given: candidates are the nearest skin points and the
+  ///               regions are intersected with skin.
+  /// \return people and hands; empty (not an error) when there is no hand or no valid depth.
+  /// \throws InvalidArgument on a wrong type or a size mismatch with the calibration.
+  SegmentationResult Segment(const RgbdFrame& frame, const cv::Mat& skin_mask_color = {}) const;
+  const SegmentationParams& params() const { return params_; }
+
+ private:
+  SegmentationParams params_;
+};
+
+}  // namespace rgbdhand

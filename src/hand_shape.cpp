@@ -1,0 +1,567 @@
+#include "rgbdhand/hand_shape.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <opencv2/imgproc.hpp>
+
+#include "internal/check.h"
+#include "rgbdhand/error.h"
+
+namespace rgbdhand {
+
+namespace {
+
+constexpr int kPad = 1;  // Background border around every working mask (distance transform, contours).
+
+double Dot(const cv::Point2d& a, const cv::Point2d& b) { return a.x * b.x + a.y * b.y; }
+
+/// 0/255 copy of `mask` (non-zero = in) with a kPad background border.
+cv::Mat PaddedBinary(const cv::Mat& mask) {
+  cv::Mat padded(mask.rows + 2 * kPad, mask.cols + 2 * kPad, CV_8UC1, cv::Scalar(0));
+  cv::Mat inner = padded(cv::Rect(kPad, kPad, mask.cols, mask.rows));
+  cv::compare(mask, 0, inner, cv::CMP_NE);
+  return padded;
+}
+
+/// Distance transform of a padded mask (float, exact L2).
+cv::Mat Distance(const cv::Mat& padded) {
+  cv::Mat dist;
+  cv::distanceTransform(padded, dist, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
+  return dist;
+}
+
+/// The maximum of `dist`; among equal maxima the one nearest their centroid (a stable, symmetric
+/// choice: minMaxLoc alone would take the first in scan order).
+PalmCenter MaxOfDistance(const cv::Mat& dist, double plateau = 1.0) {
+  double max_value = 0;
+  cv::minMaxLoc(dist, nullptr, &max_value);
+  PalmCenter out;
+  if (max_value <= 0) return out;
+  const float threshold = static_cast<float>(max_value * plateau) - 1e-4f;
+  double sum_c = 0, sum_r = 0;
+  int n = 0;
+  for (int r = 0; r < dist.rows; ++r) {
+    const float* d = dist.ptr<float>(r);
+    for (int c = 0; c < dist.cols; ++c) {
+      if (d[c] >= threshold) {
+        sum_c += c;
+        sum_r += r;
+        ++n;
+      }
+    }
+  }
+  const cv::Point2d mean(sum_c / n, sum_r / n);
+  double best = 1e300;
+  for (int r = 0; r < dist.rows; ++r) {
+    const float* d = dist.ptr<float>(r);
+    for (int c = 0; c < dist.cols; ++c) {
+      if (d[c] < threshold) continue;
+      const double e = (c - mean.x) * (c - mean.x) + (r - mean.y) * (r - mean.y);
+      if (e < best) {
+        best = e;
+        out.px = cv::Point2d(c, r);
+      }
+    }
+  }
+  out.radius_px = dist.at<float>(cv::Point(static_cast<int>(out.px.x), static_cast<int>(out.px.y)));
+  out.found = true;
+  return out;
+}
+
+PalmCenter ErosionCenterPadded(const cv::Mat& padded, const cv::Mat& dist, double stop_fraction) {
+  PalmCenter out;
+  const int area = cv::countNonZero(padded);
+  if (area == 0) return out;
+  const cv::Mat kernel = cv::getStructuringElement(cv::MORPH_CROSS, cv::Size(3, 3));
+  cv::Mat current = padded.clone();
+  cv::Mat next;
+  const double stop_area = stop_fraction * area;
+  int current_area = area;
+  while (current_area > stop_area) {
+    cv::erode(current, next, kernel);
+    const int next_area = cv::countNonZero(next);
+    if (next_area == 0) break;
+    std::swap(current, next);
+    current_area = next_area;
+  }
+  // The largest piece left (erosion can split a hand into palm and a thick finger).
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(current, labels, stats, centroids, 8, CV_32S);
+  int best = 1;
+  for (int i = 2; i < n; ++i) {
+    if (stats.at<int>(i, cv::CC_STAT_AREA) > stats.at<int>(best, cv::CC_STAT_AREA)) best = i;
+  }
+  cv::Point2d centre(centroids.at<double>(best, 0), centroids.at<double>(best, 1));
+  cv::Point pixel(static_cast<int>(std::lround(centre.x)), static_cast<int>(std::lround(centre.y)));
+  if (labels.at<int>(pixel) != best) {
+    // A non-convex remainder: take its pixel nearest the centroid.
+    double best_e = 1e300;
+    for (int r = 0; r < labels.rows; ++r) {
+      const int* l = labels.ptr<int>(r);
+      for (int c = 0; c < labels.cols; ++c) {
+        if (l[c] != best) continue;
+        const double e = (c - centre.x) * (c - centre.x) + (r - centre.y) * (r - centre.y);
+        if (e < best_e) {
+          best_e = e;
+          pixel = cv::Point(c, r);
+        }
+      }
+    }
+    centre = pixel;
+  }
+  out.px = centre;
+  out.radius_px = dist.at<float>(pixel);
+  out.found = true;
+  return out;
+}
+
+PalmCenter Unpad(PalmCenter p) {
+  p.px -= cv::Point2d(kPad, kPad);
+  return p;
+}
+
+/// Cleans a padded 0/255 mask in place of a copy (see CleanHandMask).
+cv::Mat CleanPadded(const cv::Mat& padded_in, const HandShapeParams& params) {
+  cv::Mat padded = padded_in;
+  if (params.closing_kernel_px > 1) {
+    // Closing needs room to dilate: pad by the kernel radius so shapes at the border close too.
+    const int k = params.closing_kernel_px;
+    const int extra = k / 2;
+    cv::Mat big;
+    cv::copyMakeBorder(padded, big, extra, extra, extra, extra, cv::BORDER_CONSTANT, cv::Scalar(0));
+    cv::morphologyEx(big, big, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(k, k)));
+    padded = big(cv::Rect(extra, extra, padded.cols, padded.rows)).clone();
+    // Keep the 1-pixel background frame.
+    padded.row(0).setTo(0);
+    padded.row(padded.rows - 1).setTo(0);
+    padded.col(0).setTo(0);
+    padded.col(padded.cols - 1).setTo(0);
+  }
+  std::vector<std::vector<cv::Point>> contours;
+  cv::findContours(padded, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+  cv::Mat out(padded.size(), CV_8UC1, cv::Scalar(0));
+  if (contours.empty()) return out;
+  size_t longest = 0;
+  for (size_t i = 1; i < contours.size(); ++i) {
+    if (contours[i].size() > contours[longest].size()) longest = i;
+  }
+  const double min_chain = params.min_chain_fraction * static_cast<double>(contours[longest].size());
+  for (size_t i = 0; i < contours.size(); ++i) {
+    const bool keep = params.keep_only_longest ? i == longest : static_cast<double>(contours[i].size()) >= min_chain;
+    if (!keep) continue;
+    if (params.min_blob_area_px > 0 && i != longest && cv::contourArea(contours[i]) + contours[i].size() < params.min_blob_area_px) {
+      continue;
+    }
+    cv::drawContours(out, contours, static_cast<int>(i), cv::Scalar(255), cv::FILLED, cv::LINE_8);
+  }
+  if (!params.fill_holes) cv::bitwise_and(out, padded, out);
+  if (params.min_blob_area_px > 0 && cv::countNonZero(out) < params.min_blob_area_px) out.setTo(0);
+  return out;
+}
+
+/// Centroid of the mask pixels on the border of the padded mask's inner area (the frame the mask
+/// was cut from), or nullopt when fewer than `min_count` touch it.
+std::optional<cv::Point2d> BorderTouch(const cv::Mat& padded, int min_count) {
+  const int rows = padded.rows - 2 * kPad, cols = padded.cols - 2 * kPad;
+  double sc = 0, sr = 0;
+  int n = 0;
+  const auto visit = [&](int r, int c) {
+    if (padded.at<uint8_t>(r + kPad, c + kPad)) {
+      sc += c;
+      sr += r;
+      ++n;
+    }
+  };
+  for (int c = 0; c < cols; ++c) {
+    visit(0, c);
+    if (rows > 1) visit(rows - 1, c);
+  }
+  for (int r = 1; r + 1 < rows; ++r) {
+    visit(r, 0);
+    if (cols > 1) visit(r, cols - 1);
+  }
+  if (n < min_count) return std::nullopt;
+  return cv::Point2d(sc / n + kPad, sr / n + kPad);
+}
+
+/// Direction from the palm centre to the fingers: the centroid of what an opening with a disc of
+/// one palm radius removes (fingers are thinner than that; a palm, fist or forearm is not), when
+/// that is a fair share of the mask and clearly off-centre. nullopt otherwise (a fist).
+std::optional<cv::Point2d> FingerSide(const cv::Mat& work, const PalmCenter& palm) {
+  const int d = std::max(3, static_cast<int>(std::lround(palm.radius_px)) | 1);
+  cv::Mat opened, residue;
+  cv::morphologyEx(work, opened, cv::MORPH_OPEN, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(d, d)));
+  cv::subtract(work, opened, residue);
+  const cv::Moments m = cv::moments(residue, true);
+  const double palm_area = CV_PI * palm.radius_px * palm.radius_px;
+  if (m.m00 < 0.1 * palm_area) return std::nullopt;
+  const cv::Point2d v = cv::Point2d(m.m10 / m.m00, m.m01 / m.m00) - palm.px;
+  if (std::hypot(v.x, v.y) < 0.5 * palm.radius_px) return std::nullopt;
+  return v;
+}
+
+/// True when the end of `work` along `dir` (extent `extent_px` from the palm centre) looks like a
+/// cut arm: the mask pixels within a thin cap at the extremity form one run across the axis at
+/// least 0.75 palm radii wide.
+bool ArmLikeEnd(const cv::Mat& work, const PalmCenter& palm, cv::Point2d dir, double extent_px) {
+  const cv::Point2d perp(-dir.y, dir.x);
+  const double cap = std::max(1.5, 0.12 * palm.radius_px);
+  std::vector<double> across;
+  for (int r = 0; r < work.rows; ++r) {
+    const uint8_t* w = work.ptr<uint8_t>(r);
+    for (int c = 0; c < work.cols; ++c) {
+      if (!w[c]) continue;
+      const cv::Point2d p = cv::Point2d(c, r) - palm.px;
+      if (Dot(p, dir) >= extent_px - cap) across.push_back(Dot(p, perp));
+    }
+  }
+  if (across.empty()) return false;
+  std::sort(across.begin(), across.end());
+  for (size_t i = 1; i < across.size(); ++i) {
+    if (across[i] - across[i - 1] > 1.5) return false;  // two or more runs: fingertips
+  }
+  return across.back() - across.front() >= 0.75 * palm.radius_px;
+}
+
+/// Median of the valid depths (units) in a disc around `centre` (depth-image coordinates).
+double MedianDepthAround(const cv::Mat& depth, cv::Point2d centre, double radius_px) {
+  const int rad = std::max(1, static_cast<int>(std::ceil(radius_px)));
+  const int c0 = static_cast<int>(std::lround(centre.x)), r0 = static_cast<int>(std::lround(centre.y));
+  std::vector<uint16_t> values;
+  values.reserve(static_cast<size_t>((2 * rad + 1) * (2 * rad + 1)));
+  for (int r = std::max(0, r0 - rad); r <= std::min(depth.rows - 1, r0 + rad); ++r) {
+    const uint16_t* d = depth.ptr<uint16_t>(r);
+    for (int c = std::max(0, c0 - rad); c <= std::min(depth.cols - 1, c0 + rad); ++c) {
+      if (d[c] && (c - c0) * (c - c0) + (r - r0) * (r - r0) <= rad * rad) values.push_back(d[c]);
+    }
+  }
+  if (values.empty()) return 0;
+  auto mid = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
+  std::nth_element(values.begin(), mid, values.end());
+  return *mid;
+}
+
+}  // namespace
+
+std::string ToString(PalmCenterMethod method) {
+  return method == PalmCenterMethod::kErosion ? "erosion" : "dt";
+}
+
+std::optional<PalmCenterMethod> PalmCenterMethodFromString(std::string_view name) {
+  if (name == "dt") return PalmCenterMethod::kDistanceTransform;
+  if (name == "erosion") return PalmCenterMethod::kErosion;
+  return std::nullopt;
+}
+
+std::vector<std::string> HandShapeParams::Validate() const {
+  std::vector<std::string> errors;
+  if (closing_kernel_px < 0 || closing_kernel_px > 31 || (closing_kernel_px > 0 && closing_kernel_px % 2 == 0)) {
+    errors.push_back("closing_kernel_px must be 0 or odd in 1..31 (got " + std::to_string(closing_kernel_px) + ")");
+  }
+  if (!(min_chain_fraction >= 0 && min_chain_fraction <= 1)) {
+    errors.push_back("min_chain_fraction must be in [0, 1] (got " + std::to_string(min_chain_fraction) + ")");
+  }
+  if (min_blob_area_px < 0) errors.push_back("min_blob_area_px must be >= 0 (got " + std::to_string(min_blob_area_px) + ")");
+  if (!(erosion_stop_fraction > 0 && erosion_stop_fraction < 1)) {
+    errors.push_back("erosion_stop_fraction must be in (0, 1) (got " + std::to_string(erosion_stop_fraction) + ")");
+  }
+  if (!(wrist_cut_palm_radii >= 0.5 && wrist_cut_palm_radii <= 4)) {
+    errors.push_back("wrist_cut_palm_radii must be in [0.5, 4] (got " + std::to_string(wrist_cut_palm_radii) + ")");
+  }
+  if (!(dt_plateau_fraction > 0 && dt_plateau_fraction <= 1)) {
+    errors.push_back("dt_plateau_fraction must be in (0, 1] (got " + std::to_string(dt_plateau_fraction) + ")");
+  }
+  if (!(palm_depth_offset_m >= 0 && palm_depth_offset_m <= 0.1)) {
+    errors.push_back("palm_depth_offset_m must be in [0, 0.1] (got " + std::to_string(palm_depth_offset_m) + ")");
+  }
+  if (!(palm_center_wrist_shift_palm_radii >= 0 && palm_center_wrist_shift_palm_radii <= 1)) {
+    errors.push_back("palm_center_wrist_shift_palm_radii must be in [0, 1] (got " +
+                     std::to_string(palm_center_wrist_shift_palm_radii) + ")");
+  }
+  if (!(min_forearm_palm_radii >= 0)) {
+    errors.push_back("min_forearm_palm_radii must be >= 0 (got " + std::to_string(min_forearm_palm_radii) + ")");
+  }
+  if (!(min_forearm_palm_radii_unhinted >= 0)) {
+    errors.push_back("min_forearm_palm_radii_unhinted must be >= 0 (got " +
+                     std::to_string(min_forearm_palm_radii_unhinted) + ")");
+  }
+  return errors;
+}
+
+namespace {
+
+void ThrowIfInvalidParams(const HandShapeParams& params, const char* function) {
+  const std::vector<std::string> errors = params.Validate();
+  if (errors.empty()) return;
+  std::string message = std::string(function) + ": invalid HandShapeParams: ";
+  for (size_t i = 0; i < errors.size(); ++i) message += (i ? "; " : "") + errors[i];
+  throw InvalidArgument(message);
+}
+
+}  // namespace
+
+cv::Mat CleanHandMask(const cv::Mat& mask, const HandShapeParams& params) {
+  internal::RequireType(mask, CV_8UC1, "CleanHandMask", "mask");
+  ThrowIfInvalidParams(params, "CleanHandMask");
+  const cv::Mat clean = CleanPadded(PaddedBinary(mask), params);
+  return clean(cv::Rect(kPad, kPad, mask.cols, mask.rows)).clone();
+}
+
+PalmCenter PalmCenterByDistanceTransform(const cv::Mat& mask, double plateau_fraction) {
+  internal::RequireType(mask, CV_8UC1, "PalmCenterByDistanceTransform", "mask");
+  if (!(plateau_fraction > 0 && plateau_fraction <= 1)) {
+    throw InvalidArgument("PalmCenterByDistanceTransform: plateau_fraction must be in (0, 1] (got " +
+                          std::to_string(plateau_fraction) + ")");
+  }
+  return Unpad(MaxOfDistance(Distance(PaddedBinary(mask)), plateau_fraction));
+}
+
+PalmCenter PalmCenterByErosion(const cv::Mat& mask, double stop_fraction) {
+  internal::RequireType(mask, CV_8UC1, "PalmCenterByErosion", "mask");
+  if (!(stop_fraction > 0 && stop_fraction < 1)) {
+    throw InvalidArgument("PalmCenterByErosion: stop_fraction must be in (0, 1) (got " + std::to_string(stop_fraction) + ")");
+  }
+  const cv::Mat padded = PaddedBinary(mask);
+  return Unpad(ErosionCenterPadded(padded, Distance(padded), stop_fraction));
+}
+
+std::optional<HandObservation> DescribeHand(const cv::Mat& mask, const cv::Rect& bbox_px, const HandDepth& depth,
+                                            const HandShapeParams& params, std::optional<cv::Point2d> arm_hint_px) {
+  internal::RequireType(mask, CV_8UC1, "DescribeHand", "mask");
+  ThrowIfInvalidParams(params, "DescribeHand");
+  if (bbox_px.size() != mask.size()) {
+    throw InvalidArgument("DescribeHand: bbox_px must have the mask's size " + internal::SizeString(mask.size()) +
+                          " (got " + internal::SizeString(bbox_px.size()) + ")");
+  }
+  const bool has_depth = !depth.depth.empty();
+  if (has_depth) {
+    internal::RequireType(depth.depth, CV_16UC1, "DescribeHand", "depth.depth");
+    const cv::Rect frame(0, 0, depth.depth.cols, depth.depth.rows);
+    if ((bbox_px & frame) != bbox_px) {
+      throw InvalidArgument("DescribeHand: bbox_px lies outside the depth image " +
+                            internal::SizeString(depth.depth.size()));
+    }
+  }
+  const bool metric = has_depth && depth.depth_unit_m > 0;
+  if (metric && (depth.intrinsics.width != depth.depth.cols || depth.intrinsics.height != depth.depth.rows)) {
+    throw InvalidArgument("DescribeHand: depth.intrinsics are for " +
+                          internal::SizeString({depth.intrinsics.width, depth.intrinsics.height}) +
+                          " but the depth image is " + internal::SizeString(depth.depth.size()));
+  }
+
+  // Work in padded ROI coordinates: p_roi = p_padded - kPad; p_image = p_roi + bbox.tl().
+  const cv::Point2d to_image(bbox_px.x - kPad, bbox_px.y - kPad);
+  // The closing must not bridge the gaps between the fingers of a small (far) hand: its kernel is
+  // at most 0.4 palm radii (palm radius of the raw region), and at least 3 pixels.
+  const cv::Mat raw = PaddedBinary(mask);
+  HandShapeParams clean_params = params;
+  if (params.closing_kernel_px > 3) {
+    double raw_radius = 0;
+    cv::minMaxLoc(Distance(raw), nullptr, &raw_radius);
+    const int limit = std::max(3, (static_cast<int>(0.4 * raw_radius) - 1) | 1);
+    clean_params.closing_kernel_px = std::min(params.closing_kernel_px, limit);
+  }
+  cv::Mat work = CleanPadded(raw, clean_params);
+  cv::Mat dist = Distance(work);
+  PalmCenter dt = MaxOfDistance(dist, params.dt_plateau_fraction);
+  if (!dt.found) return std::nullopt;
+  const int area_before = cv::countNonZero(work);
+
+  // Hand axis: principal axis of the mask (image moments).
+  const cv::Moments mo = cv::moments(work, true);
+  const double theta = 0.5 * std::atan2(2 * mo.mu11, mo.mu20 - mo.mu02);
+  cv::Point2d axis(std::cos(theta), std::sin(theta));
+
+  // Forearm side: a given hint; for a crop (no depth frame), where the mask touches the crop's
+  // border (the arm enters a crop from its border; in a full depth frame a border touch is as
+  // likely to be fingers leaving the image); else from the shape (see below).
+  std::optional<cv::Point2d> hint;
+  if (arm_hint_px) hint = *arm_hint_px - to_image;
+  if (!hint) {
+    const int min_touch = std::max(3, static_cast<int>(std::lround(0.5 * dt.radius_px)));
+    if (!has_depth) {
+      hint = BorderTouch(work, min_touch);
+    }
+  }
+  cv::Point2d forearm = axis;
+  {
+    // Extents of the mask along +-axis from the palm centre.
+    double max_plus = 0, max_minus = 0;
+    for (int r = 0; r < work.rows; ++r) {
+      const uint8_t* w = work.ptr<uint8_t>(r);
+      for (int c = 0; c < work.cols; ++c) {
+        if (!w[c]) continue;
+        const double t = Dot(cv::Point2d(c, r) - dt.px, axis);
+        max_plus = std::max(max_plus, t);
+        max_minus = std::max(max_minus, -t);
+      }
+    }
+    if (hint) {
+      if (Dot(*hint - dt.px, axis) < 0) forearm = -axis;
+    } else {
+      // The arm end is cut flat (by the region's edge or a wrist cut): its cap, the mask within a
+      // thin slab at the extremity, is one run about as wide as a wrist. A finger end's cap is a
+      // narrow rounded tip, or several tips. One arm-like end decides; else the end reaching
+      // farther is the arm (it goes on).
+      const std::optional<cv::Point2d> fingers = FingerSide(work, dt);
+      const bool plus_arm = ArmLikeEnd(work, dt, axis, max_plus);
+      const bool minus_arm = ArmLikeEnd(work, dt, -axis, max_minus);
+      if (fingers) {
+        forearm = Dot(*fingers, axis) > 0 ? -axis : axis;
+      } else if (minus_arm && !plus_arm) {
+        forearm = -axis;
+      } else if (plus_arm && !minus_arm) {
+        forearm = axis;
+      } else if (max_minus > max_plus) {
+        forearm = -axis;
+      }
+    }
+  }
+
+  // Wrist cut: remove everything beyond the line at wrist_cut_palm_radii palm radii.
+  const double cut_t = params.wrist_cut_palm_radii * dt.radius_px;
+  double extent = 0;  // how far the mask reaches on the forearm side
+  for (int r = 0; r < work.rows; ++r) {
+    const uint8_t* w = work.ptr<uint8_t>(r);
+    for (int c = 0; c < work.cols; ++c) {
+      if (w[c]) extent = std::max(extent, Dot(cv::Point2d(c, r) - dt.px, forearm));
+    }
+  }
+  const double beyond = extent - cut_t;
+  HandObservation hand;
+  hand.wrist_found = false;
+  double wrist_t = extent;  // the wrist line: where the mask ends on the forearm side, or the cut
+  const double min_forearm = hint ? params.min_forearm_palm_radii : params.min_forearm_palm_radii_unhinted;
+  if (params.cut_wrist && beyond > min_forearm * dt.radius_px) {
+    hand.wrist_found = true;
+    wrist_t = cut_t;
+    for (int r = 0; r < work.rows; ++r) {
+      uint8_t* w = work.ptr<uint8_t>(r);
+      for (int c = 0; c < work.cols; ++c) {
+        if (w[c] && Dot(cv::Point2d(c, r) - dt.px, forearm) > cut_t) w[c] = 0;
+      }
+    }
+    // Keep the piece holding the palm centre (a cut can leave a separate stub).
+    cv::Mat labels;
+    cv::connectedComponents(work, labels, 8, CV_32S);
+    const int keep = labels.at<int>(cv::Point(static_cast<int>(dt.px.x), static_cast<int>(dt.px.y)));
+    if (keep > 0) cv::compare(labels, keep, work, cv::CMP_EQ);
+    dist = Distance(work);
+    const PalmCenter again = MaxOfDistance(dist, params.dt_plateau_fraction);
+    if (again.found) dt = again;
+  }
+  const PalmCenter erosion = ErosionCenterPadded(work, dist, params.erosion_stop_fraction);
+  const PalmCenter& chosen = params.palm_center == PalmCenterMethod::kErosion && erosion.found ? erosion : dt;
+
+  // Tight box of what is left.
+  const cv::Rect tight = cv::boundingRect(work);
+  if (tight.empty()) return std::nullopt;
+  hand.bbox_px = cv::Rect(tight.x + static_cast<int>(to_image.x), tight.y + static_cast<int>(to_image.y), tight.width,
+                          tight.height);
+  hand.mask = work(tight).clone();
+  hand.area_px = cv::countNonZero(hand.mask);
+  (void)area_before;
+  hand.palm_center_dt_px = dt.px + to_image;
+  hand.palm_center_erosion_px = (erosion.found ? erosion.px : dt.px) + to_image;
+  hand.palm_center_px = chosen.px + to_image;
+  hand.palm_radius_px = chosen.radius_px;
+  if (params.palm_center_wrist_shift_palm_radii > 0) {
+    // Shift towards the wrist, staying inside the mask.
+    const cv::Point2d shifted = chosen.px + forearm * (params.palm_center_wrist_shift_palm_radii * chosen.radius_px);
+    const cv::Point sp(static_cast<int>(std::lround(shifted.x)), static_cast<int>(std::lround(shifted.y)));
+    if (sp.x >= 0 && sp.y >= 0 && sp.x < work.cols && sp.y < work.rows && work.at<uint8_t>(sp)) {
+      hand.palm_center_px = shifted + to_image;
+    }
+  }
+  hand.axis_dir = -forearm;
+
+  // Contour, ordered from wrist end a around the fingers to wrist end b.
+  std::vector<std::vector<cv::Point>> contours;
+  cv::findContours(work, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+  size_t longest = 0;
+  for (size_t i = 1; i < contours.size(); ++i) {
+    if (contours[i].size() > contours[longest].size()) longest = i;
+  }
+  std::vector<cv::Point> contour = std::move(contours[longest]);
+  // The wrist ends: the contour points nearest the wrist line on its two sides (perp = axis_dir
+  // turned +90 degrees in image coordinates, i.e. to the image-right of a hand pointing up).
+  const cv::Point2d perp(-hand.axis_dir.y, hand.axis_dir.x);
+  const double band = std::max(1.5, 0.15 * dt.radius_px);
+  int ia = -1, ib = -1;
+  double best_a = -1e300, best_b = 1e300;
+  for (int i = 0; i < static_cast<int>(contour.size()); ++i) {
+    const cv::Point2d p = cv::Point2d(contour[i]) - dt.px;
+    if (Dot(p, forearm) < wrist_t - band) continue;
+    const double s = Dot(p, perp);
+    if (s > best_a) {
+      best_a = s;
+      ia = i;
+    }
+    if (s < best_b) {
+      best_b = s;
+      ib = i;
+    }
+  }
+  if (ia < 0) ia = ib = 0;
+  // Rotate so that the contour starts at a, and orient it so that the walk from a reaches b around
+  // the fingers (the side away from the wrist), not along the wrist line.
+  const int n = static_cast<int>(contour.size());
+  std::rotate(contour.begin(), contour.begin() + ia, contour.end());
+  ib = (ib - ia + n) % n;
+  double forward_wrist = 0;  // mean forearm coordinate of the forward path a -> b
+  for (int i = 0; i <= ib; ++i) forward_wrist += Dot(cv::Point2d(contour[i]) - dt.px, forearm);
+  forward_wrist /= (ib + 1);
+  double backward_wrist = 0;
+  for (int i = ib; i <= n; ++i) backward_wrist += Dot(cv::Point2d(contour[i % n]) - dt.px, forearm);
+  backward_wrist /= (n - ib + 1);
+  if (ib > 0 && forward_wrist > backward_wrist) {
+    std::reverse(contour.begin() + 1, contour.end());
+    ib = (n - ib) % n;
+  }
+  hand.wrist_b_index = ib;
+  hand.wrist_a_px = cv::Point2d(contour[0]) + to_image;
+  hand.wrist_b_px = cv::Point2d(contour[static_cast<size_t>(ib)]) + to_image;
+  const cv::Point offset(static_cast<int>(to_image.x), static_cast<int>(to_image.y));
+  for (cv::Point& p : contour) p += offset;
+  hand.contour = std::move(contour);
+
+  // Depth measures.
+  if (has_depth) {
+    const cv::Mat roi = depth.depth(hand.bbox_px);
+    double sum = 0, area_m2 = 0;
+    int valid = 0;
+    const double fx = depth.intrinsics.fx, fy = depth.intrinsics.fy;
+    for (int r = 0; r < roi.rows; ++r) {
+      const uint16_t* d = roi.ptr<uint16_t>(r);
+      const uint8_t* m = hand.mask.ptr<uint8_t>(r);
+      for (int c = 0; c < roi.cols; ++c) {
+        if (!m[c] || !d[c]) continue;
+        sum += d[c];
+        ++valid;
+        if (metric) {
+          const double z = d[c] * depth.depth_unit_m;
+          area_m2 += z * z / (fx * fy);
+        }
+      }
+    }
+    if (valid > 0) {
+      hand.mean_depth_units = sum / valid;
+      if (metric) {
+        hand.metric = true;
+        hand.mean_depth_m = hand.mean_depth_units * depth.depth_unit_m;
+        // Pixels without depth count at the mean depth.
+        const double z = hand.mean_depth_m;
+        hand.area_m2 = area_m2 + (hand.area_px - valid) * z * z / (fx * fy);
+        double z_palm = MedianDepthAround(depth.depth, hand.palm_center_px, 0.5 * hand.palm_radius_px) * depth.depth_unit_m;
+        if (z_palm <= 0) z_palm = hand.mean_depth_m;
+        const cv::Point3d surface = BackProject(depth.intrinsics, hand.palm_center_px.x, hand.palm_center_px.y, z_palm);
+        hand.palm_center_m = surface * (1.0 + params.palm_depth_offset_m / cv::norm(surface));
+        hand.palm_radius_m = hand.palm_radius_px * z_palm / fx;
+      }
+    }
+  }
+  return hand;
+}
+
+}  // namespace rgbdhand

@@ -1,0 +1,622 @@
+#include "rgbdhand/pointing.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <opencv2/imgproc.hpp>
+
+#include "internal/check.h"
+#include "rgbdhand/error.h"
+
+namespace rgbdhand {
+
+namespace {
+
+void ThrowIfInvalid(const std::vector<std::string>& errors, const char* function, const char* what) {
+  if (errors.empty()) return;
+  std::string message = std::string(function) + ": invalid " + what + ": ";
+  for (size_t i = 0; i < errors.size(); ++i) message += (i ? "; " : "") + errors[i];
+  throw InvalidArgument(message);
+}
+
+void RequireMetricDepth(const cv::Mat& depth, double depth_unit_m, const CameraIntrinsics& k, const char* function) {
+  internal::RequireType(depth, CV_16UC1, function, "depth");
+  if (!(depth_unit_m > 0)) {
+    throw InvalidArgument(std::string(function) + ": depth_unit_m must be > 0 (metric depth; got " +
+                          std::to_string(depth_unit_m) + ")");
+  }
+  if (k.width != depth.cols || k.height != depth.rows) {
+    throw InvalidArgument(std::string(function) + ": the intrinsics are for " +
+                          internal::SizeString({k.width, k.height}) + " but depth is " +
+                          internal::SizeString(depth.size()));
+  }
+}
+
+cv::Vec3d Unit(const cv::Vec3d& v) {
+  const double n = cv::norm(v);
+  return n > 0 ? v / n : cv::Vec3d(0, 0, 1);
+}
+
+cv::Vec3d ToVec(const cv::Point3d& p) { return {p.x, p.y, p.z}; }
+cv::Point3d ToPoint(const cv::Vec3d& v) { return {v[0], v[1], v[2]}; }
+
+PointingEstimate Finish(PointingEstimate e, const CameraIntrinsics& k) {
+  e.found = true;
+  e.tip_px = e.origin_m.z > 0 ? Project(k, e.origin_m) : cv::Point2d(0, 0);
+  return e;
+}
+
+/// Median valid depth (units) of the hand's pixels in a (2 r + 1)^2 window around p.
+double MedianHandDepth(const cv::Mat& depth, const HandObservation& hand, cv::Point p, int r) {
+  std::vector<uint16_t> v;
+  const cv::Rect window = cv::Rect(p.x - r, p.y - r, 2 * r + 1, 2 * r + 1) & hand.bbox_px &
+                          cv::Rect(0, 0, depth.cols, depth.rows);
+  for (int y = window.y; y < window.br().y; ++y) {
+    const uint16_t* d = depth.ptr<uint16_t>(y);
+    const uint8_t* m = hand.mask.ptr<uint8_t>(y - hand.bbox_px.y);
+    for (int x = window.x; x < window.br().x; ++x) {
+      if (d[x] && m[x - hand.bbox_px.x]) v.push_back(d[x]);
+    }
+  }
+  if (v.empty()) return 0;
+  auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+}  // namespace
+
+std::string ToString(PointingMethod method) {
+  switch (method) {
+    case PointingMethod::kExtremityCount: return "extremity";
+    case PointingMethod::kProjectionHistogram: return "histogram";
+    case PointingMethod::kFingerLine: return "finger";
+  }
+  return "finger";
+}
+
+std::optional<PointingMethod> PointingMethodFromString(std::string_view name) {
+  for (PointingMethod m : {PointingMethod::kExtremityCount, PointingMethod::kProjectionHistogram,
+                           PointingMethod::kFingerLine}) {
+    if (name == ToString(m)) return m;
+  }
+  return std::nullopt;
+}
+
+std::vector<std::string> PointingMethodNames() { return {"extremity", "histogram", "finger"}; }
+
+std::vector<std::string> PointingParams::Validate() const {
+  std::vector<std::string> e;
+  if (!(extremity_radius_weight > 0 && extremity_radius_weight <= 4)) {
+    e.push_back("extremity_radius_weight must be in (0, 4] (got " + std::to_string(extremity_radius_weight) + ")");
+  }
+  if (histogram_bins < 2 || histogram_bins > 64) {
+    e.push_back("histogram_bins must be in 2..64 (got " + std::to_string(histogram_bins) + ")");
+  }
+  if (point_stride_px < 1 || point_stride_px > 8) {
+    e.push_back("point_stride_px must be in 1..8 (got " + std::to_string(point_stride_px) + ")");
+  }
+  if (!(finger_length_m > 0 && finger_length_m <= 0.3)) {
+    e.push_back("finger_length_m must be in (0, 0.3] (got " + std::to_string(finger_length_m) + ")");
+  }
+  if (!(finger_exclusion_palm_radii >= 0 && finger_exclusion_palm_radii <= 5)) {
+    e.push_back("finger_exclusion_palm_radii must be in [0, 5] (got " + std::to_string(finger_exclusion_palm_radii) + ")");
+  }
+  if (!(finger_halfwidth_palm_radii > 0)) {
+    e.push_back("finger_halfwidth_palm_radii must be > 0 (got " + std::to_string(finger_halfwidth_palm_radii) + ")");
+  }
+  if (min_finger_points < 3) e.push_back("min_finger_points must be >= 3 (got " + std::to_string(min_finger_points) + ")");
+  if (!(finger_radius_m > 0 && finger_radius_m <= 0.05)) {
+    e.push_back("finger_radius_m must be in (0, 0.05] (got " + std::to_string(finger_radius_m) + ")");
+  }
+  if (!(finger_fit_length_m > 0 && finger_fit_length_m <= 0.2)) {
+    e.push_back("finger_fit_length_m must be in (0, 0.2] (got " + std::to_string(finger_fit_length_m) + ")");
+  }
+  if (!(max_tip_depth_jump_m > 0)) {
+    e.push_back("max_tip_depth_jump_m must be > 0 (got " + std::to_string(max_tip_depth_jump_m) + ")");
+  }
+  return e;
+}
+
+PrincipalAxes ComputePrincipalAxes(const std::vector<cv::Point3d>& points_m) {
+  if (points_m.size() < 3) {
+    throw InvalidArgument("ComputePrincipalAxes: at least 3 points are needed (got " +
+                          std::to_string(points_m.size()) + ")");
+  }
+  PrincipalAxes out;
+  out.count = static_cast<int>(points_m.size());
+  cv::Vec3d mean(0, 0, 0);
+  for (const cv::Point3d& p : points_m) mean += ToVec(p);
+  mean /= static_cast<double>(points_m.size());
+  cv::Matx33d cov = cv::Matx33d::zeros();
+  for (const cv::Point3d& p : points_m) {
+    const cv::Vec3d d = ToVec(p) - mean;
+    cov += d * d.t();
+  }
+  cov *= 1.0 / static_cast<double>(points_m.size());
+  cv::Mat values, vectors;
+  cv::eigen(cv::Mat(cov), values, vectors);  // descending; rows are eigenvectors
+  out.center_m = ToPoint(mean);
+  for (int i = 0; i < 3; ++i) {
+    out.eigenvalues[i] = std::max(0.0, values.at<double>(i));
+    out.eigenvectors[static_cast<size_t>(i)] =
+        Unit(cv::Vec3d(vectors.at<double>(i, 0), vectors.at<double>(i, 1), vectors.at<double>(i, 2)));
+  }
+  return out;
+}
+
+std::vector<cv::Point3d> HandPoints(const HandObservation& hand, const cv::Mat& depth, double depth_unit_m,
+                                    const CameraIntrinsics& k, int stride_px) {
+  std::vector<cv::Point3d> points;
+  if (!(depth_unit_m > 0) || hand.mask.empty()) return points;
+  RequireMetricDepth(depth, depth_unit_m, k, "HandPoints");
+  if (stride_px < 1) throw InvalidArgument("HandPoints: stride_px must be >= 1 (got " + std::to_string(stride_px) + ")");
+  const cv::Rect frame(0, 0, depth.cols, depth.rows);
+  const cv::Rect box = hand.bbox_px & frame;
+  points.reserve(static_cast<size_t>(hand.area_px / (stride_px * stride_px) + 1));
+  for (int r = box.y; r < box.br().y; r += stride_px) {
+    const uint16_t* d = depth.ptr<uint16_t>(r);
+    const uint8_t* m = hand.mask.ptr<uint8_t>(r - hand.bbox_px.y);
+    for (int c = box.x; c < box.br().x; c += stride_px) {
+      if (m[c - hand.bbox_px.x] && d[c]) points.push_back(BackProject(k, c, r, d[c] * depth_unit_m));
+    }
+  }
+  return points;
+}
+
+namespace {
+
+PointingEstimate ByAxis(const std::vector<cv::Point3d>& points, const PointingParams& params, const CameraIntrinsics& k) {
+  PointingEstimate e;
+  e.method = params.method;
+  if (points.size() < 10) return e;
+  const PrincipalAxes axes = ComputePrincipalAxes(points);
+  const cv::Vec3d v = axes.eigenvectors[0];
+  const double s = std::sqrt(axes.eigenvalues[0]);
+  if (!(s > 0)) return e;
+  const cv::Vec3d c = ToVec(axes.center_m);
+  bool tip_positive = true;
+  if (params.method == PointingMethod::kExtremityCount) {
+    const cv::Vec3d p_plus = c + 2 * s * v, p_minus = c - 2 * s * v;
+    const double radius2 = std::pow(params.extremity_radius_weight * s, 2);
+    int n_plus = 0, n_minus = 0;
+    for (const cv::Point3d& p : points) {
+      const cv::Vec3d q = ToVec(p);
+      const cv::Vec3d a = q - p_plus, b = q - p_minus;
+      if (a.dot(a) <= radius2) ++n_plus;
+      if (b.dot(b) <= radius2) ++n_minus;
+    }
+    tip_positive = n_plus < n_minus || (n_plus == n_minus && n_plus == 0);
+  } else {
+    double lo = 1e300, hi = -1e300;
+    std::vector<double> t(points.size());
+    for (size_t i = 0; i < points.size(); ++i) {
+      t[i] = (ToVec(points[i]) - c).dot(v);
+      lo = std::min(lo, t[i]);
+      hi = std::max(hi, t[i]);
+    }
+    const int bins = params.histogram_bins;
+    std::vector<int> hist(static_cast<size_t>(bins), 0);
+    const double width = (hi - lo) / bins;
+    if (!(width > 0)) return e;
+    for (double ti : t) ++hist[static_cast<size_t>(std::clamp(static_cast<int>((ti - lo) / width), 0, bins - 1))];
+    // The largest change between adjacent bins; the tip lies on its emptier side.
+    int best = 0, best_diff = -1;
+    for (int i = 0; i + 1 < bins; ++i) {
+      const int diff = std::abs(hist[static_cast<size_t>(i)] - hist[static_cast<size_t>(i + 1)]);
+      if (diff > best_diff) {
+        best_diff = diff;
+        best = i;
+      }
+    }
+    tip_positive = hist[static_cast<size_t>(best + 1)] < hist[static_cast<size_t>(best)];
+  }
+  e.direction = tip_positive ? v : -v;
+  e.origin_m = ToPoint(c + 2 * s * e.direction);
+  e.points_used = static_cast<int>(points.size());
+  return Finish(e, k);
+}
+
+PointingEstimate ByFingerLine(const HandObservation& hand, const cv::Mat& depth, double unit, const CameraIntrinsics& k,
+                              const PointingParams& params) {
+  PointingEstimate e;
+  e.method = PointingMethod::kFingerLine;
+  if (hand.contour.empty() || !(hand.palm_radius_px > 0)) return e;
+  // Distances from the inscribed circle's centre (the reported palm centre is shifted towards the
+  // wrist, which would make any hand look as if a finger stuck out).
+  const cv::Point2d palm = hand.palm_center_dt_px;
+  // The pointing fingertip: the recognised one farthest from the palm, else the contour point of
+  // the walk around the fingers farthest from the palm centre.
+  cv::Point2d tip;
+  double best = -1;
+  if (!hand.fingertips.empty()) {
+    for (const Fingertip& f : hand.fingertips) {
+      const double d = cv::norm(f.px - palm);
+      if (d > best) {
+        best = d;
+        tip = f.px;
+      }
+    }
+  } else {
+    const int end = hand.wrist_b_index > 0 ? hand.wrist_b_index : static_cast<int>(hand.contour.size()) - 1;
+    for (int i = 0; i <= end; ++i) {
+      const double d = cv::norm(cv::Point2d(hand.contour[static_cast<size_t>(i)]) - palm);
+      if (d > best) {
+        best = d;
+        tip = hand.contour[static_cast<size_t>(i)];
+      }
+    }
+  }
+  const double r = hand.palm_radius_px;
+  if (best < params.finger_exclusion_palm_radii * r) return e;  // no finger sticks out
+  const cv::Point tip_pixel(static_cast<int>(std::lround(tip.x)), static_cast<int>(std::lround(tip.y)));
+  // The fingertip's depth; sensors often lose the very tip, so walk in towards the palm until the
+  // hand has depth (at most a palm radius).
+  // The window reaches half a palm radius in from the tip (finger pixels, past the mixed pixels of
+  // the very edge).
+  const int window = std::max(2, static_cast<int>(std::lround(0.3 * r)));
+  const cv::Point2d inward = tip + (palm - tip) * (0.5 * window / best);
+  double tip_units = MedianHandDepth(
+      depth, hand, cv::Point(static_cast<int>(std::lround(inward.x)), static_cast<int>(std::lround(inward.y))), window);
+  for (double back = window; tip_units <= 0 && back <= r; back += 1) {
+    const cv::Point2d q = tip + (palm - tip) * (back / best);
+    tip_units = MedianHandDepth(depth, hand, cv::Point(static_cast<int>(std::lround(q.x)), static_cast<int>(std::lround(q.y))), window);
+  }
+  if (tip_units <= 0) return e;
+  const double tip_z = tip_units * unit;
+  const cv::Point3d tip_3d = BackProject(k, tip.x, tip.y, tip_z);
+  const cv::Point2d axis2 = (tip - palm) * (1.0 / best);
+  const double halfwidth = params.finger_halfwidth_palm_radii * r;
+  const double exclusion = params.finger_exclusion_palm_radii * r;
+  const double length2 = params.finger_length_m * params.finger_length_m;
+
+  std::vector<cv::Point3f> finger;
+  const cv::Rect frame(0, 0, depth.cols, depth.rows);
+  const cv::Rect box = hand.bbox_px & frame;
+  for (int row = box.y; row < box.br().y; ++row) {
+    const uint16_t* d = depth.ptr<uint16_t>(row);
+    const uint8_t* m = hand.mask.ptr<uint8_t>(row - hand.bbox_px.y);
+    for (int col = box.x; col < box.br().x; ++col) {
+      if (!m[col - hand.bbox_px.x] || !d[col]) continue;
+      const cv::Point2d q = cv::Point2d(col, row) - palm;
+      const double along = q.dot(axis2);
+      if (along < exclusion) continue;
+      const double across = std::abs(q.x * axis2.y - q.y * axis2.x);
+      if (across > halfwidth) continue;
+      const double z = d[col] * unit;
+      if (z - tip_z > params.max_tip_depth_jump_m + params.finger_length_m) continue;
+      const cv::Point3d p = BackProject(k, col, row, z);
+      const cv::Point3d dp = p - tip_3d;
+      if (dp.dot(dp) > length2) continue;
+      finger.emplace_back(static_cast<float>(p.x), static_cast<float>(p.y), static_cast<float>(p.z));
+    }
+  }
+  if (static_cast<int>(finger.size()) < params.min_finger_points) return e;
+  cv::Vec6f line;
+  cv::fitLine(finger, line, cv::DIST_HUBER, 0, 0.01, 0.01);
+  cv::Vec3d dir = Unit(cv::Vec3d(line[0], line[1], line[2]));
+  cv::Vec3d on_line(line[3], line[4], line[5]);
+  // Towards the tip: the palm centre lies behind.
+  const cv::Vec3d palm_3d = hand.metric ? ToVec(hand.palm_center_m)
+                                        : ToVec(BackProject(k, palm.x, palm.y, tip_z));
+  if (dir.dot(ToVec(tip_3d) - palm_3d) < 0) dir = -dir;
+  // The first selection is cut by image-space bounds, slanted to the finger in 3D, which tilts the
+  // fit. Select again around the fitted line, cut perpendicular to it, and fit again (twice: the
+  // second pass starts from a line already along the finger).
+  std::vector<cv::Vec3d> all;  // every hand point (metres)
+  all.reserve(static_cast<size_t>(hand.area_px));
+  for (int row = box.y; row < box.br().y; ++row) {
+    const uint16_t* d = depth.ptr<uint16_t>(row);
+    const uint8_t* m = hand.mask.ptr<uint8_t>(row - hand.bbox_px.y);
+    for (int col = box.x; col < box.br().x; ++col) {
+      if (m[col - hand.bbox_px.x] && d[col]) all.push_back(ToVec(BackProject(k, col, row, d[col] * unit)));
+    }
+  }
+  for (int pass = 0; pass < 2; ++pass) {
+    const double radius2 = params.finger_radius_m * params.finger_radius_m;
+    double t_tip = -1e300;
+    for (const cv::Vec3d& p : all) {
+      const double t = (p - on_line).dot(dir);
+      const cv::Vec3d off = p - on_line - t * dir;
+      if (off.dot(off) <= radius2) t_tip = std::max(t_tip, t);
+    }
+    std::vector<cv::Point3f> again;
+    const double t_from = t_tip - params.finger_fit_length_m;
+    for (const cv::Vec3d& p : all) {
+      const double t = (p - on_line).dot(dir);
+      const cv::Vec3d off = p - on_line - t * dir;
+      if (t >= t_from && off.dot(off) <= radius2) {
+        again.emplace_back(static_cast<float>(p[0]), static_cast<float>(p[1]), static_cast<float>(p[2]));
+      }
+    }
+    if (static_cast<int>(again.size()) >= params.min_finger_points) {
+      cv::fitLine(again, line, cv::DIST_HUBER, 0, 0.01, 0.01);
+      const cv::Vec3d refined = Unit(cv::Vec3d(line[0], line[1], line[2]));
+      dir = refined.dot(dir) < 0 ? -refined : refined;
+      on_line = cv::Vec3d(line[3], line[4], line[5]);
+      finger.swap(again);
+    }
+  }
+  // The origin: the farthest finger point along the line, projected on it.
+  double t_max = -1e300;
+  for (const cv::Point3f& p : finger) t_max = std::max(t_max, (cv::Vec3d(p.x, p.y, p.z) - on_line).dot(dir));
+  e.direction = dir;
+  e.origin_m = ToPoint(on_line + t_max * dir);
+  e.points_used = static_cast<int>(finger.size());
+  return Finish(e, k);
+}
+
+}  // namespace
+
+PointingEstimate EstimatePointing(const HandObservation& hand, const cv::Mat& depth, double depth_unit_m,
+                                  const CameraIntrinsics& k, const PointingParams& params) {
+  ThrowIfInvalid(params.Validate(), "EstimatePointing", "PointingParams");
+  internal::RequireType(depth, CV_16UC1, "EstimatePointing", "depth");
+  PointingEstimate none;
+  none.method = params.method;
+  if (!(depth_unit_m > 0) || hand.mask.empty()) return none;
+  RequireMetricDepth(depth, depth_unit_m, k, "EstimatePointing");
+  if (params.method == PointingMethod::kFingerLine) return ByFingerLine(hand, depth, depth_unit_m, k, params);
+  return ByAxis(HandPoints(hand, depth, depth_unit_m, k, params.point_stride_px), params, k);
+}
+
+std::vector<std::string> PlaneFitParams::Validate() const {
+  std::vector<std::string> e;
+  if (!(inlier_m > 0 && inlier_m <= 1)) e.push_back("inlier_m must be in (0, 1] (got " + std::to_string(inlier_m) + ")");
+  if (iterations < 1 || iterations > 100000) {
+    e.push_back("iterations must be in 1..100000 (got " + std::to_string(iterations) + ")");
+  }
+  if (sample_step_px < 1 || sample_step_px > 64) {
+    e.push_back("sample_step_px must be in 1..64 (got " + std::to_string(sample_step_px) + ")");
+  }
+  return e;
+}
+
+std::optional<Plane> FitDominantPlane(const cv::Mat& depth, double depth_unit_m, const CameraIntrinsics& k,
+                                      const PlaneFitParams& params, const cv::Mat& exclude) {
+  ThrowIfInvalid(params.Validate(), "FitDominantPlane", "PlaneFitParams");
+  RequireMetricDepth(depth, depth_unit_m, k, "FitDominantPlane");
+  if (!exclude.empty()) {
+    internal::RequireType(exclude, CV_8UC1, "FitDominantPlane", "exclude");
+    internal::RequireSize(exclude, depth.size(), "FitDominantPlane", "exclude", "depth");
+  }
+  std::vector<cv::Vec3d> pts;
+  for (int r = 0; r < depth.rows; r += params.sample_step_px) {
+    const uint16_t* d = depth.ptr<uint16_t>(r);
+    const uint8_t* x = exclude.empty() ? nullptr : exclude.ptr<uint8_t>(r);
+    for (int c = 0; c < depth.cols; c += params.sample_step_px) {
+      if (d[c] && !(x && x[c])) pts.push_back(ToVec(BackProject(k, c, r, d[c] * depth_unit_m)));
+    }
+  }
+  if (pts.size() < 3) return std::nullopt;
+  cv::RNG rng(params.seed);
+  const int n = static_cast<int>(pts.size());
+  Plane best;
+  best.inliers = -1;
+  for (int it = 0; it < params.iterations; ++it) {
+    const cv::Vec3d& a = pts[static_cast<size_t>(rng.uniform(0, n))];
+    const cv::Vec3d& b = pts[static_cast<size_t>(rng.uniform(0, n))];
+    const cv::Vec3d& c = pts[static_cast<size_t>(rng.uniform(0, n))];
+    const cv::Vec3d normal = (b - a).cross(c - a);
+    const double len = cv::norm(normal);
+    if (len < 1e-9) continue;
+    const cv::Vec3d nn = normal / len;
+    const double d = nn.dot(a);
+    int inliers = 0;
+    for (const cv::Vec3d& p : pts) inliers += std::abs(nn.dot(p) - d) <= params.inlier_m;
+    if (inliers > best.inliers) best = {nn, d, inliers};
+  }
+  if (best.inliers < std::max(3, n / 10)) return std::nullopt;
+  // Least-squares refinement on the inliers: the normal is the direction of least variance.
+  cv::Vec3d mean(0, 0, 0);
+  std::vector<cv::Vec3d> in;
+  for (const cv::Vec3d& p : pts) {
+    if (std::abs(best.normal.dot(p) - best.d) <= params.inlier_m) {
+      in.push_back(p);
+      mean += p;
+    }
+  }
+  mean /= static_cast<double>(in.size());
+  cv::Mat centred(static_cast<int>(in.size()), 3, CV_64F);
+  for (int i = 0; i < centred.rows; ++i) {
+    for (int j = 0; j < 3; ++j) centred.at<double>(i, j) = in[static_cast<size_t>(i)][j] - mean[j];
+  }
+  cv::SVD svd(centred, cv::SVD::MODIFY_A);
+  cv::Vec3d normal(svd.vt.at<double>(2, 0), svd.vt.at<double>(2, 1), svd.vt.at<double>(2, 2));
+  normal = Unit(normal);
+  if (normal.dot(best.normal) < 0) normal = -normal;
+  Plane out{normal, normal.dot(mean), 0};
+  for (const cv::Vec3d& p : pts) out.inliers += std::abs(out.normal.dot(p) - out.d) <= params.inlier_m;
+  return out;
+}
+
+std::optional<cv::Point3d> IntersectRayPlane(const cv::Point3d& origin_m, const cv::Vec3d& direction,
+                                             const Plane& plane) {
+  const cv::Vec3d dir = Unit(direction);
+  const double cosine = plane.normal.dot(dir);
+  if (std::abs(cosine) < 1e-6) return std::nullopt;
+  const double t = (plane.d - plane.normal.dot(ToVec(origin_m))) / cosine;
+  if (t <= 0) return std::nullopt;
+  return ToPoint(ToVec(origin_m) + t * dir);
+}
+
+std::vector<std::string> RayMarchParams::Validate() const {
+  std::vector<std::string> e;
+  if (!(start_m >= 0)) e.push_back("start_m must be >= 0 (got " + std::to_string(start_m) + ")");
+  if (!(max_m > start_m)) e.push_back("max_m must be > start_m (got " + std::to_string(max_m) + ")");
+  if (!(step_m > 0 && step_m <= 0.5)) e.push_back("step_m must be in (0, 0.5] (got " + std::to_string(step_m) + ")");
+  if (!(tolerance_m > 0)) e.push_back("tolerance_m must be > 0 (got " + std::to_string(tolerance_m) + ")");
+  return e;
+}
+
+std::optional<SurfaceHit> MarchRay(const cv::Point3d& origin_m, const cv::Vec3d& direction, const cv::Mat& depth,
+                                   double depth_unit_m, const CameraIntrinsics& k, const RayMarchParams& params,
+                                   const cv::Mat& regions, const cv::Mat& ignore) {
+  ThrowIfInvalid(params.Validate(), "MarchRay", "RayMarchParams");
+  RequireMetricDepth(depth, depth_unit_m, k, "MarchRay");
+  if (!regions.empty()) {
+    internal::RequireType(regions, CV_32SC1, "MarchRay", "regions");
+    internal::RequireSize(regions, depth.size(), "MarchRay", "regions", "depth");
+  }
+  if (!ignore.empty()) {
+    internal::RequireType(ignore, CV_8UC1, "MarchRay", "ignore");
+    internal::RequireSize(ignore, depth.size(), "MarchRay", "ignore", "depth");
+  }
+  const cv::Vec3d dir = Unit(direction);
+  const cv::Vec3d o = ToVec(origin_m);
+  // Signed gap between the ray point at t and the observed surface (> 0: in front of it); nullopt
+  // outside the image, on an ignored pixel, or with no depth.
+  const auto gap = [&](double t, cv::Point* pixel) -> std::optional<double> {
+    const cv::Vec3d p = o + t * dir;
+    if (p[2] <= 0) return std::nullopt;
+    const cv::Point2d px = Project(k, ToPoint(p));
+    const cv::Point q(static_cast<int>(std::lround(px.x)), static_cast<int>(std::lround(px.y)));
+    if (q.x < 0 || q.y < 0 || q.x >= depth.cols || q.y >= depth.rows) return std::nullopt;
+    if (!ignore.empty() && ignore.at<uint8_t>(q)) return std::nullopt;
+    const uint16_t d = depth.at<uint16_t>(q);
+    if (!d) return std::nullopt;
+    if (pixel) *pixel = q;
+    return d * depth_unit_m - p[2];
+  };
+  double t_prev = params.start_m;
+  for (double t = params.start_m; t <= params.max_m; t += params.step_m) {
+    const cv::Vec3d p = o + t * dir;
+    if (p[2] <= 0) break;
+    const cv::Point2d px = Project(k, ToPoint(p));
+    if (px.x < -0.5 || px.y < -0.5 || px.x > depth.cols - 0.5 || px.y > depth.rows - 0.5) break;  // left the view
+    cv::Point pixel;
+    const std::optional<double> g = gap(t, &pixel);
+    if (g && *g <= 0) {
+      if (-*g > params.tolerance_m) {  // passed behind an occluding edge
+        t_prev = t;
+        continue;
+      }
+      // Bisection between the last point in front and this one.
+      double lo = t_prev, hi = t;
+      for (int i = 0; i < 20; ++i) {
+        const double mid = 0.5 * (lo + hi);
+        cv::Point mp;
+        const std::optional<double> gm = gap(mid, &mp);
+        if (gm && *gm <= 0) {
+          hi = mid;
+          pixel = mp;
+        } else {
+          lo = mid;
+        }
+      }
+      SurfaceHit hit;
+      hit.distance_m = hi;
+      hit.point_m = ToPoint(o + hi * dir);
+      hit.pixel = pixel;
+      hit.region_id = regions.empty() ? 0 : regions.at<int>(pixel);
+      return hit;
+    }
+    t_prev = t;
+  }
+  return std::nullopt;
+}
+
+cv::Mat LabelDepthRegions(const cv::Mat& depth, double depth_unit_m, double max_step_m) {
+  internal::RequireType(depth, CV_16UC1, "LabelDepthRegions", "depth");
+  if (!(depth_unit_m > 0) || !(max_step_m > 0)) {
+    throw InvalidArgument("LabelDepthRegions: depth_unit_m and max_step_m must be > 0");
+  }
+  const double step = max_step_m / depth_unit_m;
+  // Interior pixels: valid, and no 4-neighbour across a depth jump. Components of those, then each
+  // jump pixel joins a neighbouring region of its own depth.
+  cv::Mat interior(depth.size(), CV_8UC1, cv::Scalar(0));
+  for (int r = 0; r < depth.rows; ++r) {
+    const uint16_t* d = depth.ptr<uint16_t>(r);
+    const uint16_t* up = r > 0 ? depth.ptr<uint16_t>(r - 1) : nullptr;
+    const uint16_t* down = r + 1 < depth.rows ? depth.ptr<uint16_t>(r + 1) : nullptr;
+    uint8_t* out = interior.ptr<uint8_t>(r);
+    for (int c = 0; c < depth.cols; ++c) {
+      if (!d[c]) continue;
+      const auto near = [&](uint16_t n) { return !n || std::abs(double(n) - d[c]) < step; };
+      bool ok = (c == 0 || near(d[c - 1])) && (c + 1 == depth.cols || near(d[c + 1])) && (!up || near(up[c])) &&
+                (!down || near(down[c]));
+      out[c] = ok ? 255 : 0;
+    }
+  }
+  cv::Mat labels;
+  cv::connectedComponents(interior, labels, 4, CV_32S);
+  for (int r = 0; r < depth.rows; ++r) {
+    const uint16_t* d = depth.ptr<uint16_t>(r);
+    int* l = labels.ptr<int>(r);
+    for (int c = 0; c < depth.cols; ++c) {
+      if (!d[c] || l[c]) continue;
+      double best = step;
+      const int dr[4] = {-1, 1, 0, 0}, dc[4] = {0, 0, -1, 1};
+      for (int i = 0; i < 4; ++i) {
+        const int rr = r + dr[i], cc = c + dc[i];
+        if (rr < 0 || cc < 0 || rr >= depth.rows || cc >= depth.cols) continue;
+        const int nl = labels.at<int>(rr, cc);
+        const uint16_t nd = depth.at<uint16_t>(rr, cc);
+        if (nl && nd && std::abs(double(nd) - d[c]) < best) {
+          best = std::abs(double(nd) - d[c]);
+          l[c] = nl;
+        }
+      }
+    }
+  }
+  return labels;
+}
+
+std::string ToString(HandState state) {
+  switch (state) {
+    case HandState::kOpen: return "open";
+    case HandState::kClosed: return "closed";
+    case HandState::kLasso: return "lasso";
+    case HandState::kUnknown: break;
+  }
+  return "unknown";
+}
+
+HandState HandStateFromFingers(int finger_count, bool index_extended) {
+  if (finger_count < 0) return HandState::kUnknown;
+  if (finger_count == 0) return HandState::kClosed;
+  if (index_extended && finger_count <= 2) return HandState::kLasso;
+  if (finger_count >= 3) return HandState::kOpen;
+  return HandState::kUnknown;
+}
+
+std::vector<std::string> HandStateFilterParams::Validate() const {
+  std::vector<std::string> e;
+  if (frames_to_switch < 1 || frames_to_switch > 100) {
+    e.push_back("frames_to_switch must be in 1..100 (got " + std::to_string(frames_to_switch) + ")");
+  }
+  return e;
+}
+
+HandStateFilter::HandStateFilter(const HandStateFilterParams& params) : params_(params) {
+  ThrowIfInvalid(params.Validate(), "HandStateFilter", "HandStateFilterParams");
+}
+
+HandState HandStateFilter::Update(HandState observed) {
+  if (observed == HandState::kUnknown) return state_;
+  if (observed == state_) {
+    run_ = 0;
+    candidate_ = HandState::kUnknown;
+    return state_;
+  }
+  if (observed == candidate_) {
+    ++run_;
+  } else {
+    candidate_ = observed;
+    run_ = 1;
+  }
+  if (state_ == HandState::kUnknown || run_ >= params_.frames_to_switch) {
+    state_ = observed;
+    run_ = 0;
+    candidate_ = HandState::kUnknown;
+  }
+  return state_;
+}
+
+double AngleBetweenDeg(const cv::Vec3d& a, const cv::Vec3d& b) {
+  const double na = cv::norm(a), nb = cv::norm(b);
+  if (na == 0 || nb == 0) return 180;
+  return std::acos(std::clamp(a.dot(b) / (na * nb), -1.0, 1.0)) * 180.0 / CV_PI;
+}
+
+}  // namespace rgbdhand

@@ -1,0 +1,639 @@
+// Hand candidates and the five region methods, confined to a region of interest around each
+// candidate, then DescribeHand (hand_shape.h): de-noising, palm centre, wrist cut.
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+
+#include <opencv2/imgproc.hpp>
+
+#include "internal/check.h"
+#include "rgbdhand/error.h"
+#include "seg_internal.h"
+
+namespace rgbdhand {
+namespace {
+
+using internal::DepthScale;
+
+double MsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+cv::Rect SquareRoi(cv::Point c, double half_px, cv::Size size) {
+  const int h = std::max(2, int(std::ceil(half_px)));
+  return cv::Rect(c.x - h, c.y - h, 2 * h + 1, 2 * h + 1) & cv::Rect(0, 0, size.width, size.height);
+}
+
+// 3D distance^2 (metric) between pixel (col, row) at depth d (units) and a point; the caller
+// passes precomputed normalised coordinates.
+struct Geometry {
+  const DepthScale& s;
+  double Xn(int col) const { return (col - s.k.cx) / s.k.fx; }
+  double Yn(int row) const { return (row - s.k.cy) / s.k.fy; }
+  cv::Point3d At(int col, int row, double d_units) const {
+    const double z = d_units * s.unit_m;
+    return {Xn(col) * z, Yn(row) * z, z};
+  }
+};
+
+struct Region {
+  cv::Rect roi;
+  cv::Mat mask;  // CV_8UC1 of roi's size, 255 = in
+  std::optional<cv::Point2d> arm_hint;
+  int exit_sectors = 0;  // of 16 directions around the candidate, those where the region leaves the ROI
+};
+
+// Person-wise candidate search data: the median-filtered depth of the person's box.
+struct PersonView {
+  const Person* person = nullptr;
+  cv::Mat robust;  // CV_16UC1 of bbox size, robust depth (0 = invalid or not this person)
+};
+
+class Segmentation {
+ public:
+  Segmentation(const SegmentationParams& p, const RgbdFrame& f, const cv::Mat& skin_color)
+      : p_(p), frame_(f), depth_(f.depth), skin_color_(skin_color) {
+    s_.metric = f.depth_unit_m > 0;
+    s_.unit_m = f.depth_unit_m;
+    s_.k = f.calibration.depth;
+    s_.rows = f.depth.rows;
+  }
+
+  SegmentationResult Run() {
+    SegmentationResult out;
+    const auto t0 = std::chrono::steady_clock::now();
+    internal::PeopleResult people = internal::FindPeople(depth_, s_, p_);
+    labels_ = people.labels;
+    out.timings.people_ms = MsSince(t0);
+    const auto t1 = std::chrono::steady_clock::now();
+    for (const Person& person : people.people) HandsOfPerson(person, out);
+    for (size_t i = 0; i < out.hands.size(); ++i) out.hands[i].id = int(i + 1);
+    out.people = std::move(people.people);
+    out.person_labels = labels_;
+    out.timings.hands_ms = MsSince(t1);
+    return out;
+  }
+
+ private:
+  PersonView MakeView(const Person& person) const {
+    PersonView v;
+    v.person = &person;
+    const cv::Mat d = depth_(person.bbox_px);
+    if (p_.candidates.robust_window_px > 1) {
+      cv::medianBlur(d, v.robust, p_.candidates.robust_window_px);
+    } else {
+      v.robust = d.clone();
+    }
+    // Only this person's pixels whose raw depth is valid too.
+    v.robust.setTo(0, ~person.mask);
+    v.robust.setTo(0, d == 0);
+    return v;
+  }
+
+  // Nearest candidate of a person. `excluded` (bbox size, may be empty) marks pixels not to use;
+  // `front_only` restricts to pixels at least the protrusion in front of the person's median.
+  std::optional<HandCandidate> Nearest(const PersonView& v, const cv::Mat& excluded, const cv::Mat& skin,
+                                       bool front_only, double protrusion_units = -1) const {
+    const Person& person = *v.person;
+    const double protrusion = protrusion_units >= 0
+                                  ? protrusion_units
+                                  : s_.Units(p_.candidates.min_protrusion_m, p_.candidates.min_protrusion_units);
+    const double max_d = front_only ? person.depth_units - protrusion : 1e18;
+    const Geometry g{s_};
+    double best = 1e300;
+    cv::Point best_px(-1, -1);
+    for (int r = 0; r < v.robust.rows; ++r) {
+      const uint16_t* d = v.robust.ptr<uint16_t>(r);
+      const uint8_t* e = excluded.empty() ? nullptr : excluded.ptr<uint8_t>(r);
+      const uint8_t* sk = skin.empty() ? nullptr : skin.ptr<uint8_t>(r);
+      const int row = r + person.bbox_px.y;
+      for (int c = 0; c < v.robust.cols; ++c) {
+        if (!d[c] || d[c] > max_d || (e && e[c]) || (sk && !sk[c])) continue;
+        double key = d[c];
+        if (sk && s_.metric) {
+          // Skin: nearest by Euclidean distance in camera space.
+          const cv::Point3d q = g.At(c + person.bbox_px.x, row, d[c]);
+          key = q.dot(q);
+        }
+        if (key < best) {
+          best = key;
+          best_px = {c, r};
+        }
+      }
+    }
+    if (best_px.x < 0) return std::nullopt;
+    HandCandidate cand;
+    cand.person_id = person.id;
+    cand.full_size_person = person.full_size;
+    cand.px = best_px + person.bbox_px.tl();
+    cand.depth_units = v.robust.at<uint16_t>(best_px);
+    if (s_.metric) cand.point_m = g.At(cand.px.x, cand.px.y, cand.depth_units);
+    cand.from_skin = !skin.empty();
+    return cand;
+  }
+
+  cv::Mat SkinOfPerson(const Person& person) const {
+    if (skin_color_.empty()) return {};
+    cv::Mat skin = SkinMaskAtDepth(depth_, frame_.depth_unit_m, frame_.calibration, skin_color_, person.bbox_px);
+    skin &= person.mask;
+    cv::Mat eroded;
+    cv::erode(skin, eroded, cv::Mat());
+    if (cv::countNonZero(eroded) >= p_.candidates.min_skin_px) return eroded;
+    if (cv::countNonZero(skin) >= p_.candidates.min_skin_px) return skin;
+    return {};
+  }
+
+  // The method's rough region around a candidate.
+  Region RegionAround(const HandCandidate& c) const {
+    const SegmentationParams& p = p_;
+    const cv::Size size = depth_.size();
+    Region reg;
+    const double d0 = c.depth_units;
+    const Geometry g{s_};
+    const uint8_t pid = uint8_t(c.person_id);
+    auto own = [&](uint8_t label) { return label == 0 || label == pid; };
+    switch (p.method) {
+      case SegmentMethod::kBand:
+      case SegmentMethod::kRect: {
+        const bool band = p.method == SegmentMethod::kBand;
+        const double half = band ? s_.Pixels(p.band.half_body_m, p.band.half_body_fraction, d0)
+                                 : s_.Pixels(p.rect.half_size_m, p.rect.half_size_fraction, d0);
+        const double t = band ? s_.Units(p.band.offset_m, p.band.offset_units) : s_.Units(p.rect.threshold_m, p.rect.threshold_units);
+        reg.roi = SquareRoi(c.px, half, size);
+        reg.mask = cv::Mat(reg.roi.size(), CV_8UC1, cv::Scalar(0));
+        const double r2 = half * half;
+        for (int r = 0; r < reg.roi.height; ++r) {
+          const uint16_t* d = depth_.ptr<uint16_t>(r + reg.roi.y) + reg.roi.x;
+          const uint8_t* l = labels_.ptr<uint8_t>(r + reg.roi.y) + reg.roi.x;
+          uint8_t* m = reg.mask.ptr<uint8_t>(r);
+          const double dr = r + reg.roi.y - c.px.y;
+          for (int col = 0; col < reg.roi.width; ++col) {
+            if (!d[col] || !own(l[col]) || std::abs(d[col] - d0) > t) continue;
+            if (band) {  // within half a body length (a disc) of the hand
+              const double dc = col + reg.roi.x - c.px.x;
+              if (dr * dr + dc * dc > r2) continue;
+            }
+            m[col] = 255;
+          }
+        }
+        break;
+      }
+      case SegmentMethod::kSphere:
+      case SegmentMethod::kSphereGrow:
+      case SegmentMethod::kGrow: {
+        const bool sphere = p.method != SegmentMethod::kGrow;
+        double half = 0, ru = 0, rpx = 0;
+        if (sphere) {
+          if (s_.metric) {
+            half = p.sphere.radius_m * s_.k.fx / std::max(d0 * s_.unit_m - p.sphere.radius_m * 0.25, 0.05);
+          } else {
+            half = p.sphere.radius_fraction * s_.rows;
+            rpx = half;
+            ru = p.sphere.radius_units;
+          }
+        } else {
+          half = s_.Pixels(p.grow.max_radius_m, p.grow.max_radius_fraction, d0);
+        }
+        reg.roi = SquareRoi(c.px, half, size);
+        // allowed: 255 inside the sphere (or the whole ROI for grow), own label, valid depth.
+        cv::Mat allowed(reg.roi.size(), CV_8UC1, cv::Scalar(0));
+        const double R2 = p.sphere.radius_m * p.sphere.radius_m;
+        const cv::Point3d c3 = c.point_m;
+        for (int r = 0; r < reg.roi.height; ++r) {
+          const int row = r + reg.roi.y;
+          const uint16_t* d = depth_.ptr<uint16_t>(row) + reg.roi.x;
+          const uint8_t* l = labels_.ptr<uint8_t>(row) + reg.roi.x;
+          uint8_t* m = allowed.ptr<uint8_t>(r);
+          const double yn = g.Yn(row);
+          for (int col = 0; col < reg.roi.width; ++col) {
+            if (!d[col] || !own(l[col])) continue;
+            if (sphere) {
+              if (s_.metric) {
+                const double z = d[col] * s_.unit_m;
+                const double dx = g.Xn(col + reg.roi.x) * z - c3.x, dy = yn * z - c3.y, dz = z - c3.z;
+                if (dx * dx + dy * dy + dz * dz > R2) continue;
+              } else {
+                const double dr = (row - c.px.y) / rpx, dc = (col + reg.roi.x - c.px.x) / rpx, dd = (d[col] - d0) / ru;
+                if (dr * dr + dc * dc + dd * dd > 1.0) continue;
+              }
+            }
+            m[col] = 255;
+          }
+        }
+        if (p.method == SegmentMethod::kSphere) {
+          reg.mask = allowed;
+          break;
+        }
+        // Seed growing inside `allowed`, from every pixel near the candidate in depth (a single
+        // seed may sit on an island of edge noise).
+        const double step = s_.Units(p.grow.step_m, p.grow.step_units);
+        cv::Mat f;
+        depth_(reg.roi).convertTo(f, CV_32F);
+        cv::Mat flood(reg.roi.height + 2, reg.roi.width + 2, CV_8UC1, cv::Scalar(1));
+        flood(cv::Rect(1, 1, reg.roi.width, reg.roi.height)).setTo(0, allowed);
+        const cv::Point seed = c.px - reg.roi.tl();
+        const int sr = p_.candidates.robust_window_px / 2 + 1;
+        for (int r = std::max(0, seed.y - sr); r <= std::min(reg.roi.height - 1, seed.y + sr); ++r) {
+          for (int col = std::max(0, seed.x - sr); col <= std::min(reg.roi.width - 1, seed.x + sr); ++col) {
+            if (flood.at<uint8_t>(r + 1, col + 1) || std::abs(f.at<float>(r, col) - d0) > 2 * step) continue;
+            cv::floodFill(f, flood, {col, r}, cv::Scalar(0), nullptr, cv::Scalar(step), cv::Scalar(step),
+                          4 | cv::FLOODFILL_MASK_ONLY | (255 << 8));
+          }
+        }
+        cv::compare(flood(cv::Rect(1, 1, reg.roi.width, reg.roi.height)), cv::Scalar(255), reg.mask, cv::CMP_EQ);
+        break;
+      }
+    }
+    // Arm hint: where the region leaves the ROI (the forearm continues beyond it): the centroid of
+    // region pixels on the ROI border, or for the sphere methods in the outer shell of the sphere.
+    double sx = 0, sy = 0;
+    int n = 0;
+    std::array<int, 16> sectors{};
+    const bool shell = (p.method == SegmentMethod::kSphere || p.method == SegmentMethod::kSphereGrow) && s_.metric;
+    const double shell2 = std::pow(0.85 * p.sphere.radius_m, 2);
+    auto IsExit = [&](int r, int col) {
+      if (r == 0 || r == reg.mask.rows - 1 || col == 0 || col == reg.mask.cols - 1) return true;
+      if (!shell) return false;
+      const int row = r + reg.roi.y;
+      const double z = depth_.at<uint16_t>(row, col + reg.roi.x) * s_.unit_m;
+      const double dx = g.Xn(col + reg.roi.x) * z - c.point_m.x, dy = g.Yn(row) * z - c.point_m.y,
+                   dz = z - c.point_m.z;
+      return dx * dx + dy * dy + dz * dz >= shell2;
+    };
+    double exit_dmin = 1e18, exit_dmax = -1;
+    for (int r = 0; r < reg.mask.rows; ++r) {
+      const uint8_t* m = reg.mask.ptr<uint8_t>(r);
+      const int row = r + reg.roi.y;
+      const uint16_t* d = depth_.ptr<uint16_t>(row) + reg.roi.x;
+      for (int col = 0; col < reg.mask.cols; ++col) {
+        if (!m[col] || !IsExit(r, col)) continue;
+        sx += col + reg.roi.x;
+        sy += row;
+        ++n;
+        exit_dmin = std::min(exit_dmin, double(d[col]));
+        exit_dmax = std::max(exit_dmax, double(d[col]));
+        const double a = std::atan2(row - c.px.y, col + reg.roi.x - c.px.x);
+        sectors[size_t(std::clamp(int((a + CV_PI) / (2 * CV_PI) * 16), 0, 15))] += 1;
+      }
+    }
+    if (n > 0) reg.arm_hint = cv::Point2d(sx / n, sy / n);
+    if (n > 0) {
+      // The forearm goes on beyond the region, fingers end: exit pixels whose person continues
+      // further out along the ray from the candidate (probe at 1.6 times the distance, similar depth).
+      const double tol = s_.Units(0.10, 12);
+      const cv::Rect full(0, 0, depth_.cols, depth_.rows);
+      double hx = 0, hy = 0;
+      int hn = 0;
+      for (int r = 0; r < reg.mask.rows; ++r) {
+        const uint8_t* m = reg.mask.ptr<uint8_t>(r);
+        const uint16_t* d = depth_.ptr<uint16_t>(r + reg.roi.y) + reg.roi.x;
+        for (int col = 0; col < reg.mask.cols; ++col) {
+          if (!m[col] || !IsExit(r, col)) continue;
+          const cv::Point pi(col + reg.roi.x, r + reg.roi.y);
+          const cv::Point q(int(std::lround(c.px.x + 1.6 * (pi.x - c.px.x))), int(std::lround(c.px.y + 1.6 * (pi.y - c.px.y))));
+          if (!full.contains(q) || labels_.at<uint8_t>(q) != pid) continue;
+          const uint16_t dq = depth_.at<uint16_t>(q);
+          if (!dq || std::abs(double(dq) - d[col]) > tol) continue;
+          hx += pi.x;
+          hy += pi.y;
+          ++hn;
+        }
+      }
+      if (hn > 0) reg.arm_hint = cv::Point2d(hx / hn, hy / hn);
+    }
+    (void)exit_dmin;
+    (void)exit_dmax;
+    for (int k : sectors) reg.exit_sectors += k >= 2 ? 1 : 0;
+    return reg;
+  }
+
+  // Depth holes next to the region join it: a ToF camera loses most pixels along an object's
+  // silhouette (mixed returns), and those pixels belong to the hand as often as to the background.
+  void AddEdgeHoles(Region& reg) const {
+    if (p_.fill_edge_holes_px <= 0) return;
+    const cv::Mat holes = depth_(reg.roi) == 0;
+    const int k = 2 * p_.fill_edge_holes_px + 1;
+    cv::Mat grown;
+    cv::dilate(reg.mask, grown, cv::getStructuringElement(cv::MORPH_RECT, {k, k}));
+    reg.mask |= grown & holes;
+  }
+
+  void Fuse(Region& reg) const {
+    if (skin_color_.empty()) return;
+    cv::Mat skin = SkinMaskAtDepth(depth_, frame_.depth_unit_m, frame_.calibration, skin_color_, reg.roi);
+    if (p_.fuse.skin_dilate_px > 0) {
+      const int k = 2 * p_.fuse.skin_dilate_px + 1;
+      cv::dilate(skin, skin, cv::getStructuringElement(cv::MORPH_ELLIPSE, {k, k}));
+    }
+    cv::Mat fused = reg.mask & skin;
+    const int before = cv::countNonZero(reg.mask);
+    if (before > 0 && cv::countNonZero(fused) >= p_.fuse.min_kept_fraction * before) reg.mask = fused;
+  }
+
+  bool HandLike(const HandObservation& h) const {
+    const CandidateParams& cp = p_.candidates;
+    if (h.area_px < cp.min_hand_px) return false;
+    if (s_.metric) {
+      if (std::isfinite(h.area_m2) && (h.area_m2 < cp.min_hand_area_m2 || h.area_m2 > cp.max_hand_area_m2)) return false;
+      if (std::isfinite(h.palm_radius_m) && h.palm_radius_m > cp.max_palm_radius_m) return false;
+      return true;
+    }
+    return h.palm_radius_px <= cp.max_palm_radius_fraction * s_.rows;
+  }
+
+  // A raised hand is in the upper part of a person (metric, person-sized layers only).
+  bool HighEnough(const Person& person, const HandCandidate& cand) const {
+    if (!s_.metric || !person.full_size || !std::isfinite(cand.point_m.y)) return true;
+    const double y_top = (person.bbox_px.y - s_.k.cy) / s_.k.fy * person.depth_units * s_.unit_m;
+    return cand.point_m.y - y_top <= p_.candidates.max_below_top_m;
+  }
+
+  // Cuts out, describes and checks one candidate; the rough region is returned for exclusion.
+  std::optional<HandObservation> Describe(const HandCandidate& cand, Region* rough) const {
+    Region reg = RegionAround(cand);
+    AddEdgeHoles(reg);
+    Fuse(reg);
+    if (cv::countNonZero(reg.mask) < p_.candidates.min_hand_px) return std::nullopt;
+    if (rough) *rough = reg;
+    // A hand leaves its region of interest through the forearm only; a torso or a wall all around.
+    // (Not for a stand-in person such as a hand crop, whose hand fills the frame.)
+    if (cand.full_size_person && p_.method != SegmentMethod::kGrow && reg.exit_sectors > p_.candidates.max_exit_sectors)
+      return std::nullopt;
+    const HandDepth hd{depth_, s_.metric ? s_.unit_m : 0.0, s_.k};
+    std::optional<HandObservation> h = DescribeHand(reg.mask, reg.roi, hd, p_.shape, reg.arm_hint);
+    if (rough) *rough = reg;
+    if (!h || !HandLike(*h)) return std::nullopt;
+    h->person_id = cand.person_id;
+    return h;
+  }
+
+  // The nearest point of an arm reaching towards the camera can be its elbow or forearm. The hand
+  // is the arm's end: the point of the candidate's front part (pixels in front of the body) farthest
+  // from the body's centre. When that end is clearly farther out than the candidate, the candidate
+  // moves there and then inwards by mean shift (3D, sphere radius), to the middle of the hand.
+  void ToArmEnd(const PersonView& v, HandCandidate& cand) const {
+    const Person& person = *v.person;
+    const CandidateParams& cp = p_.candidates;
+    const double prot = s_.Units(cp.second_protrusion_m, cp.min_protrusion_units);
+    cv::Mat front = (v.robust > 0) & (v.robust < person.depth_units - prot);
+    const cv::Point f = cand.px - person.bbox_px.tl();
+    if (!front.at<uint8_t>(f)) return;
+    cv::morphologyEx(front, front, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_ELLIPSE, {7, 7}));
+    cv::Mat cc;
+    cv::connectedComponents(front, cc, 8, CV_32S);
+    const int own = cc.at<int>(f);
+    if (own <= 0) return;
+    const Geometry g{s_};
+    // Body centre: centroid of the person's pixels near its median depth.
+    cv::Point3d body(0, 0, 0);
+    int nb = 0;
+    const double band = s_.Units(0.15, 10);
+    for (int r = 0; r < v.robust.rows; r += 2) {
+      const uint16_t* d = v.robust.ptr<uint16_t>(r);
+      for (int c = 0; c < v.robust.cols; c += 2) {
+        if (!d[c] || std::abs(d[c] - person.depth_units) > band) continue;
+        body += g.At(c + person.bbox_px.x, r + person.bbox_px.y, d[c]);
+        ++nb;
+      }
+    }
+    if (nb == 0) return;
+    body *= 1.0 / nb;
+    double far2 = -1;
+    cv::Point far_px;
+    for (int r = 0; r < v.robust.rows; ++r) {
+      const int* l = cc.ptr<int>(r);
+      const uint16_t* d = v.robust.ptr<uint16_t>(r);
+      for (int c = 0; c < v.robust.cols; ++c) {
+        if (l[c] != own || !d[c]) continue;
+        const cv::Point3d q = g.At(c + person.bbox_px.x, r + person.bbox_px.y, d[c]) - body;
+        if (q.dot(q) > far2) {
+          far2 = q.dot(q);
+          far_px = {c, r};
+        }
+      }
+    }
+    const double cand_dist = cv::norm(cand.point_m - body);
+    if (far2 < 0 || std::sqrt(far2) - cand_dist < cp.arm_end_gap_m) return;
+    cv::Point3d centre = g.At(far_px.x + person.bbox_px.x, far_px.y + person.bbox_px.y, v.robust.at<uint16_t>(far_px));
+    const double R = 0.6 * p_.sphere.radius_m, R2 = R * R;
+    for (int it = 0; it < 3; ++it) {
+      cv::Point3d sum(0, 0, 0);
+      int n = 0;
+      for (int r = 0; r < v.robust.rows; ++r) {
+        const int* l = cc.ptr<int>(r);
+        const uint16_t* d = v.robust.ptr<uint16_t>(r);
+        for (int c = 0; c < v.robust.cols; ++c) {
+          if (l[c] != own || !d[c]) continue;
+          const cv::Point3d q = g.At(c + person.bbox_px.x, r + person.bbox_px.y, d[c]);
+          if ((q - centre).dot(q - centre) <= R2) {
+            sum += q;
+            ++n;
+          }
+        }
+      }
+      if (n == 0) break;
+      centre = sum * (1.0 / n);
+    }
+    // The component pixel nearest the centre becomes the candidate.
+    double best = 1e18;
+    for (int r = 0; r < v.robust.rows; ++r) {
+      const int* l = cc.ptr<int>(r);
+      const uint16_t* d = v.robust.ptr<uint16_t>(r);
+      for (int c = 0; c < v.robust.cols; ++c) {
+        if (l[c] != own || !d[c]) continue;
+        const cv::Point3d q = g.At(c + person.bbox_px.x, r + person.bbox_px.y, d[c]) - centre;
+        if (q.dot(q) < best) {
+          best = q.dot(q);
+          cand.px = cv::Point(c, r) + person.bbox_px.tl();
+          cand.depth_units = d[c];
+          cand.point_m = q + centre;
+        }
+      }
+    }
+  }
+
+  void HandsOfPerson(const Person& person, SegmentationResult& out) {
+    const PersonView view = MakeView(person);
+    const cv::Mat skin = SkinOfPerson(person);
+    const CandidateParams& cp = p_.candidates;
+    // Relative depth has no metric size test, so a person-sized layer's hands must stand out in front.
+    const bool need_front = person.full_size && !s_.metric;
+    // The nearest point is not always a hand (a leaning body, a knee): when its region is not
+    // hand-like, the region is excluded and the next nearest point is tried.
+    cv::Mat tried(view.robust.size(), CV_8UC1, cv::Scalar(0));
+    std::optional<HandCandidate> first;
+    Region rough;
+    std::optional<HandObservation> h1;
+    for (int attempt = 0; attempt < cp.max_attempts && !h1; ++attempt) {
+      first = Nearest(view, attempt ? tried : cv::Mat(), skin, need_front);
+      if (!first) return;
+      if (attempt == 0 && s_.metric && person.full_size && skin.empty()) ToArmEnd(view, *first);
+      rough = Region{};
+      if (HighEnough(person, *first)) h1 = Describe(*first, &rough);
+      if (h1) break;
+      const double rpx = s_.Pixels(cp.separation_m * 0.5, cp.separation_fraction * 0.5, first->depth_units);
+      cv::circle(tried, first->px - person.bbox_px.tl(), std::max(3, int(rpx)), cv::Scalar(255), cv::FILLED);
+      if (!rough.mask.empty()) {
+        const cv::Rect in_box = rough.roi & person.bbox_px;
+        if (!in_box.empty()) tried(in_box - person.bbox_px.tl()) |= rough.mask(in_box - rough.roi.tl());
+      }
+    }
+    if (!first) return;
+    if (h1) {
+      out.hands.push_back(std::move(*h1));
+      out.candidates.push_back(*first);
+    }
+    if (cp.max_hands_per_person < 2 || !person.full_size) return;
+    if (!s_.metric && cp.max_hands_per_person_relative < 2) return;
+    // The second hand: nearest point in front of the body, outside a sphere around the first, and
+    // not in the front part (hand and forearm) the first belongs to.
+    cv::Mat excluded(view.robust.size(), CV_8UC1, cv::Scalar(0));
+    const double protrusion = s_.Units(cp.min_protrusion_m, cp.min_protrusion_units);
+    const double second_protrusion = s_.Units(cp.second_protrusion_m, cp.min_protrusion_units);
+    cv::Mat front = (view.robust > 0) & (view.robust < person.depth_units - std::min(protrusion, second_protrusion));
+    // Close small gaps (edge holes, flying pixels) so that a hand and its forearm stay one part.
+    cv::morphologyEx(front, front, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_ELLIPSE, {7, 7}));
+    const cv::Point f = first->px - person.bbox_px.tl();
+    if (front.at<uint8_t>(f)) {
+      cv::Mat cc;
+      cv::connectedComponents(front, cc, 8, CV_32S);
+      const int own = cc.at<int>(f);
+      excluded.setTo(255, cc == own);
+    }
+    {
+      // The first hand's arm: grown from it over smooth depth, within the arm radius.
+      const double step = s_.Units(p_.grow.step_m, p_.grow.step_units);
+      const double arm2 = cp.arm_exclusion_m * cp.arm_exclusion_m;
+      const double arm_px = cp.separation_fraction * 1.5 * s_.rows;
+      const Geometry g0{s_};
+      cv::Mat flood(view.robust.rows + 2, view.robust.cols + 2, CV_8UC1, cv::Scalar(1));
+      for (int r = 0; r < view.robust.rows; ++r) {
+        const uint16_t* d = view.robust.ptr<uint16_t>(r);
+        uint8_t* m = flood.ptr<uint8_t>(r + 1) + 1;
+        for (int c = 0; c < view.robust.cols; ++c) {
+          if (!d[c]) continue;
+          if (s_.metric) {
+            const cv::Point3d q = g0.At(c + person.bbox_px.x, r + person.bbox_px.y, d[c]) - first->point_m;
+            if (q.dot(q) > arm2) continue;
+          } else if ((r - f.y) * (r - f.y) + (c - f.x) * (c - f.x) > arm_px * arm_px) {
+            continue;
+          }
+          m[c] = 0;
+        }
+      }
+      if (!flood.at<uint8_t>(f.y + 1, f.x + 1)) {
+        cv::Mat fd;
+        view.robust.convertTo(fd, CV_32F);
+        cv::floodFill(fd, flood, f, cv::Scalar(0), nullptr, cv::Scalar(step), cv::Scalar(step),
+                      8 | cv::FLOODFILL_MASK_ONLY | (255 << 8));
+        excluded.setTo(255, flood(cv::Rect(1, 1, view.robust.cols, view.robust.rows)) == 255);
+      }
+    }
+    if (!rough.mask.empty()) {
+      const cv::Rect in_box = rough.roi & person.bbox_px;
+      if (!in_box.empty()) {
+        excluded(in_box - person.bbox_px.tl()) |= rough.mask(in_box - rough.roi.tl());
+      }
+    }
+    const Geometry g{s_};
+    const double sep_px = cp.separation_fraction * s_.rows;
+    const double sep2 = cp.separation_m * cp.separation_m;
+    for (int r = 0; r < view.robust.rows; ++r) {
+      const uint16_t* d = view.robust.ptr<uint16_t>(r);
+      uint8_t* e = excluded.ptr<uint8_t>(r);
+      for (int c = 0; c < view.robust.cols; ++c) {
+        if (!d[c] || e[c]) continue;
+        if (s_.metric) {
+          const cv::Point3d q = g.At(c + person.bbox_px.x, r + person.bbox_px.y, d[c]) - first->point_m;
+          if (q.dot(q) < sep2) e[c] = 255;
+        } else {
+          const double dr = r - f.y, dc = c - f.x;
+          if (dr * dr + dc * dc < sep_px * sep_px) e[c] = 255;
+        }
+      }
+    }
+    std::optional<HandCandidate> second = Nearest(view, excluded, skin, true, second_protrusion);
+    if (!second || !HighEnough(person, *second)) return;
+    std::optional<HandObservation> h2 = Describe(*second, nullptr);
+    if (!h2) return;
+    // Not the same hand again.
+    for (const HandObservation& o : out.hands) {
+      const cv::Rect inter = o.bbox_px & h2->bbox_px;
+      if (inter.empty()) continue;
+      const int common = cv::countNonZero(o.mask(inter - o.bbox_px.tl()) & h2->mask(inter - h2->bbox_px.tl()));
+      if (common > 0.3 * std::min(o.area_px, h2->area_px)) return;
+    }
+    out.hands.push_back(std::move(*h2));
+    out.candidates.push_back(*second);
+  }
+
+  const SegmentationParams& p_;
+  const RgbdFrame& frame_;
+  const cv::Mat& depth_;
+  const cv::Mat& skin_color_;
+  DepthScale s_;
+  cv::Mat labels_;
+};
+
+void CheckFrame(const RgbdFrame& frame, const char* fn) {
+  internal::RequireType(frame.depth, CV_16UC1, fn, "frame.depth");
+  if (frame.depth_unit_m > 0) {
+    internal::RequireSize(frame.depth, frame.calibration.depth.size(), fn, "frame.depth",
+                          "frame.calibration.depth");
+    ThrowIfInvalid(frame.calibration.depth.Validate("frame.calibration.depth"), fn);
+  }
+}
+
+// Relative depth carries no usable intrinsics; the pixel-only code paths need just the size.
+RgbdFrame WithIntrinsics(const RgbdFrame& frame) {
+  RgbdFrame f = frame;
+  if (f.calibration.depth.size() != f.depth.size() || !(f.calibration.depth.fx > 0)) {
+    f.calibration = GenericCalibration(f.depth.size(), f.color.empty() ? f.depth.size() : f.color.size(),
+                                       f.depth_unit_m > 0 ? f.depth_unit_m : 0.001);
+  }
+  return f;
+}
+
+}  // namespace
+
+std::vector<Person> SegmentPeople(const cv::Mat& depth, double depth_unit_m, const CameraIntrinsics& k,
+                                  const SegmentationParams& params) {
+  internal::RequireType(depth, CV_16UC1, "SegmentPeople", "depth");
+  ThrowIfInvalid(params.Validate(), "SegmentPeople");
+  DepthScale s;
+  s.metric = depth_unit_m > 0;
+  s.unit_m = depth_unit_m;
+  s.k = k;
+  s.rows = depth.rows;
+  if (s.metric) {
+    internal::RequireSize(depth, k.size(), "SegmentPeople", "depth", "the intrinsics");
+    ThrowIfInvalid(k.Validate("k"), "SegmentPeople");
+  }
+  return internal::FindPeople(depth, s, params).people;
+}
+
+HandSegmenter::HandSegmenter(const SegmentationParams& params) : params_(params) {
+  ThrowIfInvalid(params_.Validate(), "HandSegmenter");
+}
+
+SegmentationResult HandSegmenter::Segment(const RgbdFrame& frame, const cv::Mat& skin_mask_color) const {
+  CheckFrame(frame, "HandSegmenter::Segment");
+  if (!skin_mask_color.empty()) {
+    internal::RequireType(skin_mask_color, CV_8UC1, "HandSegmenter::Segment", "skin_mask_color");
+    if (frame.depth_unit_m > 0)
+      internal::RequireSize(skin_mask_color, frame.calibration.color.size(), "HandSegmenter::Segment",
+                            "skin_mask_color", "frame.calibration.color");
+  }
+  if (frame.depth_unit_m > 0) {
+    Segmentation seg(params_, frame, skin_mask_color);
+    return seg.Run();
+  }
+  const RgbdFrame f = WithIntrinsics(frame);
+  Segmentation seg(params_, f, skin_mask_color);
+  return seg.Run();
+}
+
+}  // namespace rgbdhand

@@ -1,0 +1,39 @@
+#pragma once
+
+// Private pieces shared by the segmentation files (namespace rgbdhand::internal).
+
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "rgbdhand/camera.h"
+#include "rgbdhand/segmentation.h"
+
+namespace rgbdhand::internal {
+
+/// How to read a depth frame: metric (unit > 0) or relative.
+struct DepthScale {
+  bool metric = false;
+  double unit_m = 0;  ///< Metres per unit when metric.
+  CameraIntrinsics k;
+  int rows = 0;
+
+  /// A length in metres (metric) or a fraction of the image height (relative), as pixels at a depth.
+  double Pixels(double metres, double fraction, double depth_units) const {
+    if (metric) return metres * k.fx / std::max(depth_units * unit_m, 0.05);
+    return fraction * rows;
+  }
+  /// A depth threshold in units.
+  double Units(double metres, double units) const { return metric ? metres / unit_m : units; }
+};
+
+/// People plus the label image (person id per pixel) and, per person, whether it is person-sized
+/// (false: the fallback layer of a scene without people, e.g. a hand crop).
+struct PeopleResult {
+  std::vector<Person> people;
+  cv::Mat labels;  ///< CV_8UC1 at depth size.
+};
+
+PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& scale, const SegmentationParams& params);
+
+}  // namespace rgbdhand::internal

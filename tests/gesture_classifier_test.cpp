@@ -1,0 +1,201 @@
+// Classifiers, the pruned tree, model files and the gesture CLI (issue 6).
+
+#include <fstream>
+#include <random>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "gesture_test_support.h"
+#include "rgbdhand/error.h"
+#include "rgbdhand/gesture_classifier.h"
+#include "rgbdhand/gesture_model_io.h"
+#include "support/cli_runner.h"
+#include "support/temp_dir.h"
+
+namespace rgbdhand {
+namespace {
+
+using test::DesignedHand;
+using test::MakeDesignedHand;
+
+// A tiny training set: designed hands with 1, 2 or 3 fingers ("one", "two", "three"), jittered.
+struct TinySet {
+  std::vector<GestureInput> inputs;
+  std::vector<std::string> labels;
+};
+
+TinySet MakeTinySet(uint64_t seed, int per_class) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> jitter(-6, 6), rot(-15, 15), len(85, 100);
+  const std::vector<std::pair<std::string, std::vector<double>>> classes = {
+      {"one", {95}}, {"two", {110, 70}}, {"three", {130, 95, 60}}};
+  TinySet set;
+  for (int k = 0; k < per_class; ++k) {
+    for (const auto& [label, angles] : classes) {
+      DesignedHand d;
+      for (double a : angles) d.finger_angles_deg.push_back(a + jitter(rng));
+      d.rotation_deg = rot(rng);
+      d.finger_length_px = len(rng);
+      GestureInput in;
+      in.hand = MakeDesignedHand(d);
+      set.inputs.push_back(in);
+      set.labels.push_back(label);
+    }
+  }
+  return set;
+}
+
+class GestureClassifierRoundTrip : public ::testing::TestWithParam<GestureClassifierKind> {};
+
+TEST_P(GestureClassifierRoundTrip, TrainSaveLoadPredict) {
+  GestureClassifierParams params;
+  params.kind = GetParam();
+  params.tree.cv_folds = 3;
+  const TinySet train = MakeTinySet(1, 8), test = MakeTinySet(2, 4);
+  std::vector<GestureFeatures> feats;
+  for (const GestureInput& in : train.inputs) feats.push_back(ComputeGestureFeatures(in, params));
+  const GestureModel model = TrainGestureClassifier(feats, train.labels, params);
+  EXPECT_EQ(model.labels, (std::vector<std::string>{"one", "three", "two"}));
+  const GestureClassifier a(model);
+  test::TempDir dir("gesture_model");
+  SaveGestureModel(dir / "model.yml", model);
+  const GestureClassifier b(LoadGestureModel(dir / "model.yml"));
+  int correct = 0;
+  for (size_t i = 0; i < test.inputs.size(); ++i) {
+    const GesturePrediction pa = a.Predict(test.inputs[i]);
+    const GesturePrediction pb = b.Predict(test.inputs[i]);
+    EXPECT_EQ(pa.label, pb.label);
+    EXPECT_NEAR(pa.confidence, pb.confidence, 1e-6);
+    EXPECT_GE(pa.confidence, 0.0);
+    EXPECT_LE(pa.confidence, 1.0);
+    correct += pa.label == test.labels[i];
+  }
+  // The three classes differ in finger count: every method should separate them.
+  EXPECT_GE(correct, int(test.inputs.size()) - 1) << ToString(params.kind);
+}
+
+INSTANTIATE_TEST_SUITE_P(GestureKinds, GestureClassifierRoundTrip,
+                         ::testing::Values(GestureClassifierKind::kFemd, GestureClassifierKind::kTree,
+                                           GestureClassifierKind::kSvm),
+                         [](const ::testing::TestParamInfo<GestureClassifierKind>& kind) { return ToString(kind.param); });
+
+TEST(GestureClassifierTrain, RejectsBadInput) {
+  GestureClassifierParams params;
+  params.kind = GestureClassifierKind::kFemd;
+  EXPECT_THROW(TrainGestureClassifier({}, {}, params), InvalidArgument);
+  EXPECT_THROW(TrainGestureClassifier({GestureFeatures{}, GestureFeatures{}}, {"a", "a"}, params), InvalidArgument);
+  params.svm.crop_px = 50;
+  EXPECT_THROW(TrainGestureClassifier({GestureFeatures{}, GestureFeatures{}}, {"a", "b"}, params), InvalidArgument);
+}
+
+TEST(GestureTree, CrossValidatedPruningShrinksANoisyTree) {
+  // Label = (x0 > 0), with 20 % of the labels flipped: the full tree memorises the noise, the pruned
+  // tree should be close to the one true split.
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> n(0, 1);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<std::vector<double>> x;
+  std::vector<int> y;
+  for (int i = 0; i < 300; ++i) {
+    x.push_back({n(rng), n(rng), n(rng)});
+    y.push_back((x.back()[0] > 0) != (u(rng) < 0.2) ? 1 : 0);
+  }
+  const TreeParams params;
+  const PruningSequence seq = GrowAndPruneTree(x, y, 2, params);
+  ASSERT_GE(seq.trees.size(), 2u);
+  EXPECT_TRUE(std::is_sorted(seq.alphas.begin(), seq.alphas.end()));
+  EXPECT_EQ(seq.trees.back()[0].feature, -1);  // the last is the root alone
+  const PrunedTree t = TrainPrunedTree(x, y, 2, params, 1);
+  int full_leaves = 0;
+  for (const TreeNode& node : seq.trees[0]) full_leaves += node.feature < 0;
+  EXPECT_LT(t.leaves, full_leaves / 4);
+  EXPECT_GE(t.leaves, 2);
+  // The pruned tree generalises: fresh samples from the clean rule.
+  int correct = 0;
+  for (int i = 0; i < 500; ++i) {
+    const std::vector<double> s = {n(rng), n(rng), n(rng)};
+    correct += t.nodes[PredictTree(t.nodes, s)].label == (s[0] > 0 ? 1 : 0);
+  }
+  EXPECT_GT(correct, 450);
+  // Deterministic.
+  const PrunedTree again = TrainPrunedTree(x, y, 2, params, 1);
+  EXPECT_EQ(again.leaves, t.leaves);
+  EXPECT_DOUBLE_EQ(again.alpha, t.alpha);
+}
+
+TEST(GestureFolds, StratifiedAndDeterministic) {
+  std::vector<std::string> labels;
+  for (int i = 0; i < 50; ++i) labels.push_back(i % 2 ? "a" : "b");
+  const std::vector<int> f = StratifiedFolds(labels, 5, 9);
+  EXPECT_EQ(f, StratifiedFolds(labels, 5, 9));
+  for (int k = 0; k < 5; ++k) {
+    int a = 0, b = 0;
+    for (size_t i = 0; i < labels.size(); ++i) {
+      if (f[i] == k) (labels[i] == "a" ? a : b)++;
+    }
+    EXPECT_EQ(a, 5);
+    EXPECT_EQ(b, 5);
+  }
+  EXPECT_THROW(StratifiedFolds(labels, 1, 0), InvalidArgument);
+}
+
+TEST(GestureModelIo, MissingOrForeignFileFailsWithItsName) {
+  test::TempDir dir("gesture_model_io");
+  EXPECT_THROW(LoadGestureModel(dir / "none.yml"), IoError);
+  std::ofstream(dir / "other.yml") << "%YAML:1.0\n---\nformat: something-else\n";
+  try {
+    LoadGestureModel(dir / "other.yml");
+    FAIL() << "no exception";
+  } catch (const IoError& e) {
+    EXPECT_NE(std::string(e.what()).find("other.yml"), std::string::npos) << e.what();
+  }
+}
+
+// A crop manifest written into a temp folder: designed silhouettes, two classes.
+void WriteCropManifest(const test::TempDir& dir, bool with_missing) {
+  std::ofstream m(dir / "manifest.csv");
+  m << "id,subject,label,color,depth,hand_crop,depth_unit_m\n";
+  const TinySet set = MakeTinySet(3, 4);
+  for (size_t i = 0; i < set.inputs.size(); ++i) {
+    const std::string name = "crop" + std::to_string(i) + ".png";
+    cv::imwrite((dir / name).string(), set.inputs[i].hand.mask);
+    m << "s" << i << ",A," << set.labels[i] << ",,," << name << ",relative\n";
+  }
+  if (with_missing) m << "missing1,A,one,,,no_such_crop.png,relative\n";
+}
+
+TEST(GestureCli, MissingFileInManifestIsNamed) {
+  test::TempDir dir("gesture_cli_missing");
+  WriteCropManifest(dir, true);
+  const test::CliResult r = test::RunCli("train gestures --manifest " + test::ShellQuote(dir / "manifest.csv") +
+                                         " --classifier femd --input hand_crop --out " + test::ShellQuote(dir / "m.yml"));
+  EXPECT_EQ(r.code, 3) << r.out;
+  EXPECT_NE(r.out.find("no_such_crop.png"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(dir / "m.yml"));
+}
+
+TEST(GestureCli, TrainEvalAndKfoldOnCrops) {
+  test::TempDir dir("gesture_cli");
+  WriteCropManifest(dir, false);
+  const std::string manifest = test::ShellQuote(dir / "manifest.csv");
+  const test::CliResult t = test::RunCli("--quiet train gestures --manifest " + manifest +
+                                         " --classifier femd --input hand_crop --out " + test::ShellQuote(dir / "m.yml"));
+  ASSERT_EQ(t.code, 0) << t.out;
+  const test::CliResult e = test::RunCli("--quiet eval gestures --model " + test::ShellQuote(dir / "m.yml") +
+                                         " --manifest " + manifest + " --input hand_crop --json --heatmap " +
+                                         test::ShellQuote(dir / "heat.png"));
+  ASSERT_EQ(e.code, 0) << e.out;
+  for (const char* key : {"\"accuracy\"", "\"macro_f1\"", "\"labels\"", "\"confusion\"", "\"predictions\"", "\"s0\""}) {
+    EXPECT_NE(e.out.find(key), std::string::npos) << key;
+  }
+  EXPECT_TRUE(std::filesystem::exists(dir / "heat.png"));
+  const test::CliResult k = test::RunCli("--quiet eval gestures --protocol kfold --folds 3 --classifier femd --manifest " +
+                                         manifest + " --input hand_crop --heatmap " + test::ShellQuote(dir / "k.png"));
+  ASSERT_EQ(k.code, 0) << k.out;
+  EXPECT_NE(k.out.find("accuracy"), std::string::npos);
+  EXPECT_NE(k.out.find("confusion"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace rgbdhand

@@ -1,0 +1,300 @@
+// Hand shape: mask de-noising, palm centres, the wrist cut and the described hand, on designed
+// silhouettes with exact geometry.
+
+#include <cmath>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include "rgbdhand/error.h"
+#include "rgbdhand/hand.h"
+#include "rgbdhand/hand_shape.h"
+#include "rgbdhand/synth.h"
+#include "support/synthetic.h"
+
+namespace rgbdhand {
+namespace {
+
+using ::testing::HasSubstr;
+
+constexpr double kPi = 3.14159265358979323846;
+
+/// A designed hand: a palm disc of `palm_r` at `centre`, `fingers` rectangles (width 8, length 30)
+/// fanned over [60, 120] degrees around "up", and a forearm band (width 26) going down from the palm
+/// to `forearm_to_row` (rows beyond the image are clipped). Rotated by `rotation_deg` about the centre.
+cv::Mat DesignedHand(cv::Size size, cv::Point2d centre, int palm_r, int fingers, int forearm_to_row,
+                     double rotation_deg = 0) {
+  cv::Mat m(size, CV_8UC1, cv::Scalar(0));
+  const double rot = rotation_deg * kPi / 180;
+  const auto place = [&](cv::Point2d p) {  // p relative to the centre, unrotated; y down
+    return cv::Point2d(centre.x + p.x * std::cos(rot) - p.y * std::sin(rot),
+                       centre.y + p.x * std::sin(rot) + p.y * std::cos(rot));
+  };
+  const auto poly = [&](std::vector<cv::Point2d> pts) {
+    std::vector<cv::Point> ip;
+    for (const cv::Point2d& p : pts) {
+      const cv::Point2d q = place(p);
+      ip.emplace_back(static_cast<int>(std::lround(q.x)), static_cast<int>(std::lround(q.y)));
+    }
+    cv::fillConvexPoly(m, ip, cv::Scalar(255), cv::LINE_8);
+  };
+  cv::circle(m, cv::Point(static_cast<int>(std::lround(centre.x)), static_cast<int>(std::lround(centre.y))), palm_r,
+             cv::Scalar(255), cv::FILLED, cv::LINE_8);
+  for (int i = 0; i < fingers; ++i) {
+    const double a = (fingers == 1 ? 90 : 60 + 60.0 * i / (fingers - 1)) * kPi / 180;
+    const cv::Point2d dir(std::cos(a), -std::sin(a)), side(std::sin(a), std::cos(a));
+    const cv::Point2d base = dir * (palm_r - 4.0), tip = dir * (palm_r + 30.0);
+    poly({base + side * 4.0, tip + side * 4.0, tip - side * 4.0, base - side * 4.0});
+  }
+  const double down = forearm_to_row - centre.y;
+  poly({{-13, 0}, {13, 0}, {13, down}, {-13, down}});
+  return m;
+}
+
+TEST(HandShape, CleanHandMaskFillsHolesDropsSpecksAndShortChains) {
+  cv::Mat m(60, 80, CV_8UC1, cv::Scalar(0));
+  cv::circle(m, {30, 30}, 18, cv::Scalar(255), cv::FILLED);
+  cv::circle(m, {30, 30}, 4, cv::Scalar(0), cv::FILLED);     // a hole
+  cv::rectangle(m, {70, 5, 3, 3}, cv::Scalar(255), cv::FILLED);  // a speck
+  cv::rectangle(m, {60, 40, 14, 14}, cv::Scalar(255), cv::FILLED);  // a second, mid-sized blob
+  const cv::Mat before = m.clone();
+
+  const cv::Mat longest = CleanHandMask(m);
+  EXPECT_EQ(cv::norm(m, before, cv::NORM_INF), 0) << "input modified";
+  EXPECT_EQ(longest.at<uint8_t>(30, 30), 255) << "hole not filled";
+  EXPECT_EQ(longest.at<uint8_t>(6, 71), 0) << "speck kept";
+  EXPECT_EQ(longest.at<uint8_t>(47, 67), 0) << "only the longest chain is kept by default";
+
+  HandShapeParams keep_long{.min_chain_fraction = 0.4, .keep_only_longest = false};
+  const cv::Mat both = CleanHandMask(m, keep_long);
+  EXPECT_EQ(both.at<uint8_t>(47, 67), 255) << "a chain of 0.47 of the longest is kept at fraction 0.4";
+  EXPECT_EQ(both.at<uint8_t>(6, 71), 0) << "the speck's chain is short";
+
+  EXPECT_EQ(CleanHandMask(m, HandShapeParams{.closing_kernel_px = 0, .fill_holes = false}).at<uint8_t>(30, 30), 0);
+}
+
+TEST(HandShape, ClosingBridgesAOnePixelGapButKeepsTheOutline) {
+  cv::Mat m(40, 60, CV_8UC1, cv::Scalar(0));
+  cv::rectangle(m, {10, 10, 40, 20}, cv::Scalar(255), cv::FILLED);
+  m.col(30).setTo(0);  // a one-pixel crack splits the bar in two
+  const cv::Mat closed = CleanHandMask(m);
+  EXPECT_EQ(closed.at<uint8_t>(20, 30), 255);
+  EXPECT_GE(cv::countNonZero(closed), 40 * 20 - 2) << "the crack's two end pixels may stay open";
+  EXPECT_LE(cv::countNonZero(closed), 40 * 20);
+  const cv::Mat open = CleanHandMask(m, {.closing_kernel_px = 0});
+  EXPECT_EQ(cv::countNonZero(open), 20 * 20) << "without closing only the longest half is kept";
+}
+
+TEST(HandShape, PalmCentresOfADiscAreItsCentre) {
+  cv::Mat m(80, 100, CV_8UC1, cv::Scalar(0));
+  cv::circle(m, {57, 38}, 20, cv::Scalar(255), cv::FILLED);
+  const PalmCenter dt = PalmCenterByDistanceTransform(m);
+  ASSERT_TRUE(dt.found);
+  EXPECT_NEAR(dt.px.x, 57, 0.5);
+  EXPECT_NEAR(dt.px.y, 38, 0.5);
+  EXPECT_NEAR(dt.radius_px, 20.5, 1.0);
+  const PalmCenter er = PalmCenterByErosion(m);
+  ASSERT_TRUE(er.found);
+  EXPECT_NEAR(er.px.x, 57, 1.0);
+  EXPECT_NEAR(er.px.y, 38, 1.0);
+  EXPECT_FALSE(PalmCenterByDistanceTransform(cv::Mat(10, 10, CV_8UC1, cv::Scalar(0))).found);
+}
+
+TEST(HandShape, PalmCentreOfAHandIsInThePalmNotOnTheFingers) {
+  const cv::Mat m = DesignedHand({160, 140}, {80, 70}, 22, 5, 139);
+  for (const PalmCenter& p : {PalmCenterByDistanceTransform(m), PalmCenterByErosion(m)}) {
+    ASSERT_TRUE(p.found);
+    EXPECT_NEAR(p.px.x, 80, 2.5);
+    EXPECT_NEAR(p.px.y, 70, 4.0);
+  }
+}
+
+TEST(HandShape, PalmCentreWorksOnAnRoiView) {
+  cv::Mat m(50, 50, CV_8UC1, cv::Scalar(0));
+  cv::circle(m, {20, 25}, 10, cv::Scalar(255), cv::FILLED);
+  const cv::Mat roi = test::AsRoi(m);
+  ASSERT_FALSE(roi.isContinuous());
+  const PalmCenter p = PalmCenterByDistanceTransform(roi);
+  EXPECT_NEAR(p.px.x, 20, 0.5);
+  EXPECT_NEAR(p.px.y, 25, 0.5);
+}
+
+TEST(HandShape, DescribeHandCutsTheForearmEnteringFromTheBorder) {
+  const cv::Mat m = DesignedHand({160, 160}, {80, 70}, 22, 5, 159);
+  const auto hand = DescribeHand(m, {0, 0, m.cols, m.rows}, {});
+  ASSERT_TRUE(hand.has_value());
+  EXPECT_TRUE(hand->wrist_found);
+  EXPECT_NEAR(hand->palm_center_dt_px.x, 80, 2.5);
+  EXPECT_NEAR(hand->palm_center_dt_px.y, 70, 4.0);
+  EXPECT_NEAR(hand->palm_radius_px, 22.5, 2.0);
+  // The reported centre is the inscribed circle's, moved towards the wrist.
+  const double shift = HandShapeParams{}.palm_center_wrist_shift_palm_radii * hand->palm_radius_px;
+  EXPECT_NEAR(hand->palm_center_px.x, hand->palm_center_dt_px.x, 0.5);
+  EXPECT_NEAR(hand->palm_center_px.y, hand->palm_center_dt_px.y + shift, 0.5);
+  const auto unshifted = DescribeHand(m, {0, 0, m.cols, m.rows}, {}, {.palm_center_wrist_shift_palm_radii = 0});
+  ASSERT_TRUE(unshifted.has_value());
+  EXPECT_EQ(unshifted->palm_center_px, unshifted->palm_center_dt_px);
+  EXPECT_NEAR(hand->axis_dir.x, 0, 0.1);
+  EXPECT_NEAR(hand->axis_dir.y, -1, 0.05);
+  // Nothing is left below the cut line (wrist_cut_palm_radii palm radii below the centre).
+  const int cut_row = static_cast<int>(hand->palm_center_dt_px.y + HandShapeParams{}.wrist_cut_palm_radii * hand->palm_radius_px) + 1;
+  EXPECT_LE(hand->bbox_px.br().y, cut_row + 1);
+  EXPECT_LT(hand->bbox_px.br().y, 125);
+  // The contour starts at the right wrist end, walks around the fingers, and reaches the left one.
+  ASSERT_GT(hand->wrist_b_index, 0);
+  EXPECT_GT(hand->wrist_a_px.x, 80);
+  EXPECT_LT(hand->wrist_b_px.x, 80);
+  EXPECT_NEAR(hand->wrist_a_px.x - hand->wrist_b_px.x, 26, 3);
+  EXPECT_EQ(cv::Point2d(hand->contour.front()), hand->wrist_a_px);
+  EXPECT_EQ(cv::Point2d(hand->contour[static_cast<size_t>(hand->wrist_b_index)]), hand->wrist_b_px);
+  int min_row = 1000;
+  for (int i = 0; i <= hand->wrist_b_index; ++i) min_row = std::min(min_row, hand->contour[static_cast<size_t>(i)].y);
+  EXPECT_LT(min_row, 70 - 22 - 20) << "the walk a -> b passes the fingertips";
+  // Without depth there are no metric measures.
+  EXPECT_FALSE(hand->metric);
+  EXPECT_TRUE(std::isnan(hand->palm_center_m.x));
+  EXPECT_EQ(hand->area_px, cv::countNonZero(hand->mask));
+}
+
+TEST(HandShape, DescribeHandFollowsARotatedHand) {
+  // Fingers to the image right; the forearm leaves through the left border.
+  const cv::Mat m = DesignedHand({160, 160}, {80, 80}, 22, 4, 159, 90);
+  const auto hand = DescribeHand(m, {0, 0, m.cols, m.rows}, {});
+  ASSERT_TRUE(hand.has_value());
+  EXPECT_TRUE(hand->wrist_found);
+  EXPECT_NEAR(hand->axis_dir.x, 1, 0.05);
+  EXPECT_NEAR(hand->axis_dir.y, 0, 0.1);
+  EXPECT_GT(hand->bbox_px.x, 30) << "forearm removed";
+}
+
+TEST(HandShape, ArmHintChoosesTheForearmSide) {
+  // A hand in the middle of the image with a long forearm upwards and short fingers downwards:
+  // only the hint says which end is the arm.
+  cv::Mat m(200, 120, CV_8UC1, cv::Scalar(0));
+  cv::circle(m, {60, 120}, 20, cv::Scalar(255), cv::FILLED);
+  cv::rectangle(m, {48, 40, 24, 80}, cv::Scalar(255), cv::FILLED);  // forearm up to row 40
+  for (int i = 0; i < 4; ++i) cv::rectangle(m, {42 + 10 * i, 130, 7, 30}, cv::Scalar(255), cv::FILLED);
+  const auto up = DescribeHand(m, {0, 0, m.cols, m.rows}, {}, {}, cv::Point2d(60, 45));
+  ASSERT_TRUE(up.has_value());
+  EXPECT_NEAR(up->axis_dir.y, 1, 0.05) << "fingers point down";
+  EXPECT_GT(up->bbox_px.y, 80) << "forearm cut";
+  const auto down = DescribeHand(m, {0, 0, m.cols, m.rows}, {}, {}, cv::Point2d(60, 170));
+  ASSERT_TRUE(down.has_value());
+  EXPECT_NEAR(down->axis_dir.y, -1, 0.05);
+}
+
+TEST(HandShape, NoCutWhenTheMaskEndsAtTheWrist) {
+  const cv::Mat m = DesignedHand({160, 160}, {80, 80}, 22, 5, 100);  // forearm stub ends 20 px below
+  const auto hand = DescribeHand(m, {0, 0, m.cols, m.rows}, {}, {.wrist_cut_palm_radii = 1.2});
+  ASSERT_TRUE(hand.has_value());
+  EXPECT_FALSE(hand->wrist_found);
+  EXPECT_NEAR(hand->wrist_a_px.y, 100, 2);
+  EXPECT_NEAR(hand->wrist_b_px.y, 100, 2);
+}
+
+TEST(HandShape, MetricMeasuresFromAPlane) {
+  RgbdCalibration calib = test::SmallCalibration();  // depth 64x48
+  calib.depth.width = 160;
+  calib.depth.height = 160;
+  calib.depth.cx = 79.5;
+  calib.depth.cy = 79.5;
+  const cv::Mat depth = test::PlaneDepth(calib.depth, 0.8, 0.001);
+  const cv::Mat full = DesignedHand({160, 160}, {80, 70}, 22, 5, 159);
+  // The segmenter's ROI: the hand's bounding box, with a hint on the forearm.
+  const cv::Rect box = cv::boundingRect(full);
+  const auto hand = DescribeHand(full(box), box, {depth, 0.001, calib.depth}, {.palm_depth_offset_m = 0},
+                                 cv::Point2d(80, 150));
+  ASSERT_TRUE(hand.has_value());
+  ASSERT_TRUE(hand->metric);
+  EXPECT_NEAR(hand->mean_depth_m, 0.8, 1e-9);
+  EXPECT_NEAR(hand->palm_center_m.z, 0.8, 1e-9);
+  EXPECT_NEAR(hand->palm_center_m.x, (hand->palm_center_px.x - 79.5) * 0.8 / calib.depth.fx, 1e-9);
+  EXPECT_NEAR(hand->palm_radius_m, hand->palm_radius_px * 0.8 / calib.depth.fx, 1e-12);
+  EXPECT_NEAR(hand->area_m2, hand->area_px * 0.64 / (calib.depth.fx * calib.depth.fy), 1e-12);
+  EXPECT_NEAR(hand->mean_depth_units, 800, 1e-9);
+  // By default the centre lies half a palm's thickness behind the surface, along the viewing ray.
+  const auto inside = DescribeHand(full(box), box, {depth, 0.001, calib.depth}, {}, cv::Point2d(80, 150));
+  ASSERT_TRUE(inside.has_value());
+  EXPECT_NEAR(cv::norm(inside->palm_center_m) - cv::norm(hand->palm_center_m), 0.015, 1e-9);
+  EXPECT_NEAR(inside->palm_center_m.x / inside->palm_center_m.z, hand->palm_center_m.x / hand->palm_center_m.z, 1e-12);
+  // The painted label image puts the hand where its bbox says.
+  HandObservation labelled = *hand;
+  labelled.id = 3;
+  const cv::Mat labels = PaintHandLabels({labelled}, {160, 160});
+  EXPECT_EQ(cv::countNonZero(labels), hand->area_px);
+  EXPECT_EQ(labels.at<uint8_t>(static_cast<int>(hand->palm_center_px.y), static_cast<int>(hand->palm_center_px.x)),
+            3);
+}
+
+TEST(HandShape, RelativeDepthGivesNoMetricMeasures) {
+  cv::Mat depth(160, 160, CV_16UC1, cv::Scalar(40));
+  const cv::Mat m = DesignedHand({160, 160}, {80, 70}, 22, 5, 159);
+  const auto hand = DescribeHand(m, {0, 0, 160, 160}, {depth, 0.0, {}});
+  ASSERT_TRUE(hand.has_value());
+  EXPECT_FALSE(hand->metric);
+  EXPECT_TRUE(std::isnan(hand->mean_depth_m));
+  EXPECT_NEAR(hand->mean_depth_units, 40, 1e-9);
+  EXPECT_TRUE(hand->wrist_found) << "the fingers tell the forearm side";
+}
+
+TEST(HandShape, GroundTruthHandMasksOfSyntheticScenesStayWholeAndPointToTheFingers) {
+  // Wrist-cut ground-truth masks (no forearm, no hint): nothing more is cut, the palm centre lies
+  // within a palm radius of the truth, and the hand axis points to the middle fingertip.
+  SynthParams params;
+  params.frames = 8;
+  params.gestures = {Gesture::kOpen, Gesture::kV, Gesture::kFour};
+  params.person_min_depth_m = 1.0;
+  params.person_max_depth_m = 1.6;
+  const SynthSequence seq(params, PresetCalibration(CameraPreset::kKinectV2), 21);
+  int hands = 0;
+  for (int i = 0; i < seq.size(); ++i) {
+    const SynthFrame f = seq.Render(i);
+    for (const HandGroundTruth& h : f.ground_truth.hands) {
+      const cv::Mat gt = f.hand_mask == h.id;
+      const cv::Rect box = cv::boundingRect(gt);
+      const auto hand = DescribeHand(gt(box), box, {f.frame.depth, f.frame.depth_unit_m, f.frame.calibration.depth});
+      ASSERT_TRUE(hand.has_value());
+      ++hands;
+      const cv::Mat got = PaintHandLabels({[&] { HandObservation o = *hand; o.id = 1; return o; }()}, gt.size()) > 0;
+      const double iou = double(cv::countNonZero(got & gt)) / cv::countNonZero(got | gt);
+      EXPECT_GT(iou, 0.9) << "frame " << i << " hand " << h.id;
+      const cv::Point2d truth(h.palm_center_px.col, h.palm_center_px.row);
+      EXPECT_LT(cv::norm(hand->palm_center_px - truth), hand->palm_radius_px) << "frame " << i;
+      const auto& tip = h.fingertips[static_cast<size_t>(Finger::kMiddle)].pixel;
+      const cv::Point2d to_tip(tip.col - truth.x, tip.row - truth.y);
+      EXPECT_GT(to_tip.dot(hand->axis_dir), 0.7 * cv::norm(to_tip)) << "frame " << i;
+      EXPECT_TRUE(hand->metric);
+      EXPECT_NEAR(hand->palm_center_m.z, h.palm_center_m[2], 0.05) << "frame " << i;
+    }
+  }
+  EXPECT_GE(hands, 8);
+}
+
+TEST(HandShape, EmptyAndInvalidInput) {
+  const cv::Mat empty(30, 30, CV_8UC1, cv::Scalar(0));
+  EXPECT_FALSE(DescribeHand(empty, {0, 0, 30, 30}, {}).has_value());
+  try {
+    DescribeHand(cv::Mat(30, 30, CV_16UC1, cv::Scalar(1)), {0, 0, 30, 30}, {});
+    FAIL() << "a 16-bit mask was accepted";
+  } catch (const InvalidArgument& e) {
+    EXPECT_THAT(e.what(), HasSubstr("DescribeHand: mask must be CV_8UC1"));
+  }
+  EXPECT_THROW(DescribeHand(empty, {0, 0, 20, 30}, {}), InvalidArgument);
+  try {
+    CleanHandMask(empty, {.closing_kernel_px = 4, .wrist_cut_palm_radii = 9});
+    FAIL() << "invalid params accepted";
+  } catch (const InvalidArgument& e) {
+    EXPECT_THAT(e.what(), HasSubstr("closing_kernel_px"));
+    EXPECT_THAT(e.what(), HasSubstr("wrist_cut_palm_radii")) << "every problem is listed";
+  }
+  // A box outside the depth image.
+  cv::Mat depth(20, 20, CV_16UC1, cv::Scalar(500));
+  EXPECT_THROW(DescribeHand(empty, {0, 0, 30, 30}, {depth, 0.001, {}}), InvalidArgument);
+  EXPECT_EQ(ToString(PalmCenterMethod::kErosion), "erosion");
+  EXPECT_EQ(PalmCenterMethodFromString("dt"), PalmCenterMethod::kDistanceTransform);
+  EXPECT_FALSE(PalmCenterMethodFromString("centroid").has_value());
+}
+
+}  // namespace
+}  // namespace rgbdhand

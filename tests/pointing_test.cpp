@@ -1,0 +1,278 @@
+// Pointing: PCA axes, the three ray methods, planes, ray marching, regions and the hand-state
+// hysteresis, on designed point sets and synthetic scenes with exact rays.
+
+#include <cmath>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include "rgbdhand/error.h"
+#include "rgbdhand/hand_shape.h"
+#include "rgbdhand/pointing.h"
+#include "rgbdhand/synth.h"
+#include <nlohmann/json.hpp>
+
+#include "support/cli_runner.h"
+#include "support/synthetic.h"
+#include "support/temp_dir.h"
+
+namespace rgbdhand {
+namespace {
+
+using ::testing::HasSubstr;
+
+/// A "pointing hand" as a point set: a dense palm block (8 x 8 x 3 cm), a thin finger (7 cm,
+/// 1.6 cm square) leaving it along +y and the wrist (6 x 4 cm) along -y, as a sphere segmentation
+/// cuts it; then rotated about z by `angle_deg` and moved to `at`.
+std::vector<cv::Point3d> PointingPoints(double angle_deg, const cv::Point3d& at) {
+  std::vector<cv::Point3d> pts;
+  const double a = angle_deg * CV_PI / 180, ca = std::cos(a), sa = std::sin(a);
+  const auto add = [&](double x, double y, double z) {
+    pts.emplace_back(at.x + ca * x - sa * y, at.y + sa * x + ca * y, at.z + z);
+  };
+  for (double x = -0.04; x <= 0.04; x += 0.004)
+    for (double y = -0.04; y <= 0.04; y += 0.004)
+      for (double z = 0; z <= 0.03; z += 0.006) add(x, y, z);
+  for (double x = -0.03; x <= 0.03; x += 0.004)
+    for (double y = -0.08; y < -0.04; y += 0.004)
+      for (double z = 0.004; z <= 0.025; z += 0.006) add(x, y, z);
+  for (double x = -0.008; x <= 0.008; x += 0.004)
+    for (double y = 0.044; y <= 0.11; y += 0.004)
+      for (double z = 0; z <= 0.016; z += 0.008) add(x, y, z);
+  return pts;
+}
+
+TEST(Pointing, PrincipalAxesOfAnElongatedSet) {
+  std::vector<cv::Point3d> pts;
+  for (int i = -50; i <= 50; ++i) pts.emplace_back(0.01 * i * 0.6, 0.01 * i * 0.8, 2.0 + (i % 2) * 0.001);
+  const PrincipalAxes axes = ComputePrincipalAxes(pts);
+  EXPECT_NEAR(std::abs(axes.eigenvectors[0].dot(cv::Vec3d(0.6, 0.8, 0))), 1.0, 1e-5);
+  EXPECT_NEAR(axes.center_m.z, 2.0, 1e-3);
+  EXPECT_GT(axes.eigenvalues[0], 100 * axes.eigenvalues[1]);
+  EXPECT_THROW(ComputePrincipalAxes({{0, 0, 1}, {0, 0, 2}}), InvalidArgument);
+}
+
+TEST(Pointing, AxisMethodsFindTheFingerEndAndDoNotSwapItWhenTheHandTurns) {
+  // The paper's two ways to tell the finger end, on a hand turned by 0 and by 180 degrees.
+  RgbdCalibration calib = PresetCalibration(CameraPreset::kKinectV2);
+  for (const double angle : {0.0, 180.0, 30.0, 210.0}) {
+    const std::vector<cv::Point3d> pts = PointingPoints(angle, {0.0, 0.0, 1.5});
+    // Through the public entry point: render the points into a depth image and a hand mask.
+    const CameraIntrinsics& k = calib.depth;
+    cv::Mat depth(k.height, k.width, CV_16UC1, cv::Scalar(0));
+    for (const cv::Point3d& p : pts) {
+      const cv::Point2d px = Project(k, p);
+      const cv::Point q(static_cast<int>(std::lround(px.x)), static_cast<int>(std::lround(px.y)));
+      uint16_t& d = depth.at<uint16_t>(q);
+      const auto mm = static_cast<uint16_t>(std::lround(p.z * 1000));
+      if (!d || mm < d) d = mm;
+    }
+    const cv::Mat mask = depth > 0;
+    const cv::Rect box = cv::boundingRect(mask);
+    HandObservation hand;
+    hand.bbox_px = box;
+    hand.mask = mask(box).clone();
+    hand.area_px = cv::countNonZero(hand.mask);
+    const cv::Vec3d truth(-std::sin(angle * CV_PI / 180), std::cos(angle * CV_PI / 180), 0);
+    for (const PointingMethod m : {PointingMethod::kExtremityCount, PointingMethod::kProjectionHistogram}) {
+      // w_r = 1: with the paper's 0.5 the wrist-side sphere of this short hand reaches past the wrist
+      // and holds fewer points than the finger's (its 60 % are no surprise).
+      const PointingEstimate e = EstimatePointing(hand, depth, 0.001, k, {.method = m, .extremity_radius_weight = 1.0});
+      ASSERT_TRUE(e.found) << ToString(m);
+      EXPECT_LT(AngleBetweenDeg(e.direction, truth), 20) << ToString(m) << " at " << angle << " degrees";
+      EXPECT_GT(cv::Vec3d(e.origin_m.x, e.origin_m.y, 0).dot(truth), 0.03) << "the origin is on the finger side";
+    }
+  }
+}
+
+/// A flat hand cut out of a tilted plane: palm disc (4 cm), a straight finger (1.6 x 7 cm) along
+/// `finger_dir` and a wrist stub opposite, rendered exactly (no noise) into Kinect v2 depth.
+struct PlanarHand {
+  cv::Mat depth;
+  cv::Mat mask;
+  cv::Point2d wrist_px;
+};
+PlanarHand RenderPlanarHand(const CameraIntrinsics& k, const cv::Vec3d& finger_dir, const cv::Vec3d& normal_hint) {
+  const cv::Vec3d u = finger_dir / cv::norm(finger_dir);
+  cv::Vec3d n = normal_hint - u * u.dot(normal_hint);
+  n /= cv::norm(n);
+  const cv::Vec3d w = n.cross(u);
+  const cv::Vec3d p0(0.05, -0.02, 1.0);
+  PlanarHand out{cv::Mat(k.height, k.width, CV_16UC1, cv::Scalar(0)), cv::Mat(k.height, k.width, CV_8UC1, cv::Scalar(0)),
+                 {}};
+  for (int r = 0; r < k.height; ++r) {
+    for (int c = 0; c < k.width; ++c) {
+      const cv::Vec3d ray((c - k.cx) / k.fx, (r - k.cy) / k.fy, 1);
+      const double t = n.dot(p0) / n.dot(ray);
+      const cv::Vec3d x = t * ray - p0;
+      const double a = x.dot(w), b = x.dot(u);
+      const bool palm = a * a + b * b < 0.04 * 0.04;
+      const bool finger = std::abs(a) < 0.008 && b > 0 && b < 0.11;
+      const bool wrist = std::abs(a) < 0.03 && b < 0 && b > -0.08;
+      if (palm || finger || wrist) {
+        out.depth.at<uint16_t>(r, c) = static_cast<uint16_t>(std::lround(t * 1000));
+        out.mask.at<uint8_t>(r, c) = 255;
+      }
+    }
+  }
+  const cv::Vec3d wrist = p0 - 0.07 * u;
+  const cv::Point2d px = Project(k, cv::Point3d(wrist[0], wrist[1], wrist[2]));
+  out.wrist_px = px;
+  return out;
+}
+
+TEST(Pointing, FingerLineGivesTheDirectionOfAStraightFingerWithinADegree) {
+  const CameraIntrinsics k = PresetCalibration(CameraPreset::kKinectV2).depth;
+  for (const cv::Vec3d& dir : {cv::Vec3d(0.2, -1, -0.3), cv::Vec3d(1, 0.1, -0.5), cv::Vec3d(-0.4, 1, 0.2),
+                               cv::Vec3d(-1, -1, -0.6)}) {
+    const PlanarHand h = RenderPlanarHand(k, dir, cv::Vec3d(0, 0, -1));
+    const cv::Rect box = cv::boundingRect(h.mask);
+    const auto hand = DescribeHand(h.mask(box), box, {h.depth, 0.001, k}, {}, h.wrist_px);
+    ASSERT_TRUE(hand.has_value());
+    const PointingEstimate e = EstimatePointing(*hand, h.depth, 0.001, k);
+    ASSERT_TRUE(e.found);
+    EXPECT_LT(AngleBetweenDeg(e.direction, dir), 1.0) << dir;
+    // The origin is the fingertip: 11 cm from the palm centre along the finger.
+    const cv::Vec3d tip = cv::Vec3d(0.05, -0.02, 1.0) + 0.11 * dir / cv::norm(dir);
+    EXPECT_LT(cv::norm(cv::Vec3d(e.origin_m.x, e.origin_m.y, e.origin_m.z) - tip), 0.008) << dir << " origin " << e.origin_m << " tip " << tip << " palm " << hand->palm_center_m;
+    EXPECT_EQ(e.method, PointingMethod::kFingerLine);
+  }
+}
+
+TEST(Pointing, FingerLineOnSyntheticPointingHands) {
+  // The synthetic index finger is not straight (a few degrees of flexion at each joint) and the
+  // ground-truth ray follows its last phalanx, so the whole-finger line is a few degrees off it.
+  SynthParams params;
+  params.frames = 4;
+  params.gestures = {Gesture::kPoint};
+  params.noise.enabled = false;
+  params.joint_noise_deg = 0;
+  params.person_min_depth_m = 1.0;
+  params.person_max_depth_m = 1.3;
+  const SynthSequence seq(params, PresetCalibration(CameraPreset::kKinectV2), 3);
+  int checked = 0;
+  for (int i = 0; i < seq.size(); ++i) {
+    const SynthFrame f = seq.Render(i);
+    for (const HandGroundTruth& h : f.ground_truth.hands) {
+      if (!h.pointing_ray || h.in_transition) continue;
+      const cv::Mat gt = f.hand_mask == h.id;
+      const cv::Rect box = cv::boundingRect(gt);
+      const auto hand = DescribeHand(gt(box), box, {f.frame.depth, f.frame.depth_unit_m, f.frame.calibration.depth});
+      ASSERT_TRUE(hand.has_value());
+      const PointingEstimate e = EstimatePointing(*hand, f.frame.depth, f.frame.depth_unit_m, f.frame.calibration.depth);
+      ASSERT_TRUE(e.found) << "frame " << i;
+      EXPECT_LT(AngleBetweenDeg(e.direction, h.pointing_ray->direction), 10.0) << "frame " << i;
+      EXPECT_LT(cv::norm(e.origin_m - cv::Point3d(h.pointing_ray->origin_m)), 0.015) << "frame " << i;
+      ++checked;
+    }
+  }
+  EXPECT_GE(checked, 3);
+}
+
+TEST(Pointing, NoFingerNoRay) {
+  // A plain disc: nothing sticks out of the palm.
+  RgbdCalibration calib = test::SmallCalibration();
+  cv::Mat depth = test::PlaneDepth(calib.depth, 0.6, 0.001);
+  cv::Mat mask(depth.size(), CV_8UC1, cv::Scalar(0));
+  cv::circle(mask, {32, 24}, 10, cv::Scalar(255), cv::FILLED);
+  const cv::Rect box = cv::boundingRect(mask);
+  const auto hand = DescribeHand(mask(box), box, {depth, 0.001, calib.depth});
+  ASSERT_TRUE(hand.has_value());
+  EXPECT_FALSE(EstimatePointing(*hand, depth, 0.001, calib.depth).found);
+  // Relative depth: no metric ray, not an error.
+  EXPECT_FALSE(EstimatePointing(*hand, depth, 0.0, calib.depth).found);
+  EXPECT_THROW(EstimatePointing(*hand, cv::Mat(48, 64, CV_8UC1, cv::Scalar(1)), 0.001, calib.depth), InvalidArgument);
+  try {
+    EstimatePointing(*hand, depth, 0.001, calib.depth, {.histogram_bins = 1});
+    FAIL();
+  } catch (const InvalidArgument& e) {
+    EXPECT_THAT(e.what(), HasSubstr("histogram_bins"));
+  }
+}
+
+TEST(Pointing, RayPlaneIntersection) {
+  const Plane table{{0, -1, 0}, -0.8, 0};  // y = 0.8 (y down: a table 0.8 m below the camera)
+  const auto hit = IntersectRayPlane({0, 0, 1}, cv::Vec3d(0, 1, 1), table);
+  ASSERT_TRUE(hit.has_value());
+  EXPECT_NEAR(hit->y, 0.8, 1e-12);
+  EXPECT_NEAR(hit->z, 1.8, 1e-12);
+  EXPECT_FALSE(IntersectRayPlane({0, 0, 1}, cv::Vec3d(1, 0, 1), table).has_value()) << "parallel";
+  EXPECT_FALSE(IntersectRayPlane({0, 0, 1}, cv::Vec3d(0, -1, 1), table).has_value()) << "pointing away";
+}
+
+TEST(Pointing, DominantPlaneOfAWallWithABoxInFront) {
+  RgbdCalibration calib = test::SmallCalibration();
+  const cv::Mat depth = test::BoxOnPlaneDepth({64, 48}, {20, 15, 12, 10}, 1.2, 2.0, 0.001);
+  const auto plane = FitDominantPlane(depth, 0.001, calib.depth, {.sample_step_px = 2});
+  ASSERT_TRUE(plane.has_value());
+  EXPECT_NEAR(std::abs(plane->normal[2]), 1.0, 1e-3);
+  EXPECT_NEAR(plane->d / plane->normal[2], 2.0, 2e-3);
+  const auto again = FitDominantPlane(depth, 0.001, calib.depth, {.sample_step_px = 2});
+  EXPECT_EQ(again->inliers, plane->inliers) << "seeded: the same plane every time";
+  EXPECT_FALSE(FitDominantPlane(cv::Mat(48, 64, CV_16UC1, cv::Scalar(0)), 0.001, calib.depth).has_value());
+}
+
+TEST(Pointing, MarchedRayHitsTheBoxAndNamesItsRegion) {
+  RgbdCalibration calib = test::SmallCalibration();
+  const CameraIntrinsics& k = calib.depth;
+  const cv::Mat depth = test::BoxOnPlaneDepth({64, 48}, {40, 20, 12, 10}, 1.2, 2.0, 0.001);
+  const cv::Mat regions = LabelDepthRegions(depth, 0.001);
+  double max_label = 0;
+  cv::minMaxLoc(regions, nullptr, &max_label);
+  EXPECT_EQ(max_label, 2) << "wall and box";
+  const cv::Point3d box_centre = BackProject(k, 45.5, 24.5, 1.2);
+  const cv::Point3d origin(0, 0, 0.3);
+  const cv::Vec3d dir(box_centre.x - origin.x, box_centre.y - origin.y, box_centre.z - origin.z);
+  const auto hit = MarchRay(origin, dir, depth, 0.001, k, {}, regions);
+  ASSERT_TRUE(hit.has_value());
+  EXPECT_NEAR(hit->point_m.z, 1.2, 0.01);
+  EXPECT_EQ(hit->region_id, regions.at<int>(24, 45));
+  EXPECT_NE(hit->region_id, regions.at<int>(2, 2));
+  // A ray into the wall beside the box.
+  const auto wall = MarchRay(origin, cv::Vec3d(0, 0, 1), depth, 0.001, k, {}, regions);
+  ASSERT_TRUE(wall.has_value());
+  EXPECT_NEAR(wall->point_m.z, 2.0, 0.01);
+  // A ray leaving the view hits nothing.
+  EXPECT_FALSE(MarchRay(origin, cv::Vec3d(1, 0, 0.01), depth, 0.001, k).has_value());
+}
+
+TEST(Pointing, HandStateHysteresis) {
+  HandStateFilter filter({.frames_to_switch = 3});
+  using S = HandState;
+  const std::vector<S> observed = {S::kOpen,   S::kOpen,   S::kClosed, S::kOpen,   S::kClosed, S::kClosed,
+                                   S::kClosed, S::kUnknown, S::kLasso, S::kLasso,  S::kUnknown, S::kLasso};
+  const std::vector<S> expected = {S::kOpen,   S::kOpen,   S::kOpen,   S::kOpen,   S::kOpen,  S::kOpen,
+                                   S::kClosed, S::kClosed, S::kClosed, S::kClosed, S::kClosed, S::kLasso};
+  for (size_t i = 0; i < observed.size(); ++i) {
+    EXPECT_EQ(filter.Update(observed[i]), expected[i]) << "frame " << i;
+  }
+  EXPECT_EQ(HandStateFromFingers(0, false), S::kClosed);
+  EXPECT_EQ(HandStateFromFingers(1, true), S::kLasso);
+  EXPECT_EQ(HandStateFromFingers(5, true), S::kOpen);
+  EXPECT_THROW(HandStateFilter({.frames_to_switch = 0}), InvalidArgument);
+}
+
+TEST(Pointing, EvalPointingCommandReportsEveryMethod) {
+  test::TempDir dir("eval-pointing");
+  const std::string rec = test::ShellQuote(dir / "point");
+  ASSERT_EQ(test::RunCli("-q synth --out " + rec + " --frames 6 --gestures point --seed 11").code, 0);
+  const test::CliResult r = test::RunCli("-q eval pointing " + rec + " --json");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  ASSERT_EQ(j["methods"].size(), 3u);
+  EXPECT_GT(j["ground_truth_rays"].get<int>(), 0);
+  for (const auto& m : j["methods"]) {
+    EXPECT_TRUE(m.contains("median_angle_deg"));
+    EXPECT_EQ(m["rays"].get<int>(), j["segmented"].get<int>());
+  }
+  EXPECT_EQ(j["methods"][2]["method"], "finger");
+  EXPECT_GT(j["methods"][2]["end_correct"].get<double>(), 0.5);
+  // Bad input: a recording without ground truth, an unknown method.
+  const test::CliResult bad = test::RunCli("-q eval pointing " + rec + " --method laser");
+  EXPECT_EQ(bad.code, 2) << bad.out;
+  EXPECT_THAT(bad.out, HasSubstr("unknown pointing method 'laser'"));
+}
+
+}  // namespace
+}  // namespace rgbdhand

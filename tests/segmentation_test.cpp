@@ -1,0 +1,347 @@
+// Segmentation (issue 5): people, hand candidates, the five methods, skin fusion, the CLI.
+
+#include "rgbdhand/segmentation.h"
+
+#include <cmath>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include "rgbdhand/error.h"
+#include "rgbdhand/hand_json.h"
+#include "rgbdhand/synth.h"
+#include "support/cli_runner.h"
+#include "support/temp_dir.h"
+
+namespace rgbdhand {
+namespace {
+
+// Kinect v2 depth (512x424) with a small colour image, so frames render fast.
+RgbdCalibration FastKinect() {
+  RgbdCalibration c = PresetCalibration(CameraPreset::kKinectV2);
+  c.color = ScaleIntrinsics(c.color, {240, 135});
+  return c;
+}
+
+SynthParams Scene(int hands, int people, double min_m = 1.2, double max_m = 1.8) {
+  SynthParams p;
+  p.frames = 4;
+  p.hands_per_person = hands;
+  p.people = people;
+  p.person_min_depth_m = min_m;
+  p.person_max_depth_m = max_m;
+  p.skin_tone = 0.3;
+  return p;
+}
+
+struct Match {
+  int gt = 0, pred = 0, found = 0;
+  double iou_sum = 0;
+  double MeanIou() const { return found ? iou_sum / found : 0; }
+};
+
+// Greedy IoU matching against the wrist-cut ground truth of a synthetic frame.
+void Score(const SynthFrame& f, const SegmentationResult& r, Match& m) {
+  std::vector<char> used(r.hands.size(), 0);
+  for (const HandGroundTruth& g : f.ground_truth.hands) {
+    const cv::Mat gt = f.hand_mask == g.id;
+    const int area = cv::countNonZero(gt);
+    if (area < 20) continue;
+    ++m.gt;
+    double best = 0;
+    size_t best_i = 0;
+    for (size_t i = 0; i < r.hands.size(); ++i) {
+      const HandObservation& h = r.hands[i];
+      const int inter = cv::countNonZero(gt(h.bbox_px) & h.mask);
+      const double iou = double(inter) / (area + h.area_px - inter);
+      if (!used[i] && iou > best) {
+        best = iou;
+        best_i = i;
+      }
+    }
+    if (best >= 0.5) {
+      used[best_i] = 1;
+      ++m.found;
+      m.iou_sum += best;
+    }
+  }
+  m.pred += int(r.hands.size());
+}
+
+class SegmentationEveryMethod : public ::testing::TestWithParam<SegmentMethod> {};
+
+TEST_P(SegmentationEveryMethod, FindsTheHandOfOnePerson) {
+  const SynthSequence seq(Scene(1, 1), FastKinect(), 11);
+  SegmentationParams p;
+  p.method = GetParam();
+  const HandSegmenter seg(p);
+  Match m;
+  for (int i = 0; i < 3; ++i) {
+    const SynthFrame f = seq.Render(i);
+    const SegmentationResult r = seg.Segment(f.frame);
+    ASSERT_FALSE(r.people.empty());
+    Score(f, r, m);
+    for (const HandObservation& h : r.hands) {
+      EXPECT_EQ(h.person_id, r.people[0].id);
+      EXPECT_TRUE(h.metric);
+      EXPECT_GT(h.palm_radius_m, 0.015);
+      EXPECT_LT(h.palm_radius_m, 0.07);
+      EXPECT_FALSE(h.contour.empty());
+    }
+  }
+  EXPECT_EQ(m.gt, 3);
+  // grow follows the arm into the body now and then (docs/segmentation.md): one miss allowed.
+  EXPECT_GE(m.found, GetParam() == SegmentMethod::kGrow ? 2 : 3) << ToString(GetParam());
+  EXPECT_LE(m.pred, 3);
+  EXPECT_GE(m.MeanIou(), 0.7);
+}
+
+INSTANTIATE_TEST_SUITE_P(AllMethods, SegmentationEveryMethod,
+                         ::testing::Values(SegmentMethod::kBand, SegmentMethod::kRect, SegmentMethod::kSphere,
+                                           SegmentMethod::kGrow, SegmentMethod::kSphereGrow),
+                         [](const ::testing::TestParamInfo<SegmentMethod>& method) {
+                           std::string n = ToString(method.param);
+                           for (auto& ch : n) ch = ch == '-' ? '_' : ch;
+                           return n;
+                         });
+
+TEST(SegmentationScenes, TwoHandsOfOnePerson) {
+  const SynthSequence seq(Scene(2, 1), FastKinect(), 5);
+  // Hands close before the chest at 1.2..1.8 m: sphere-grow keeps the chest out of the region
+  // (the default sphere finds 3 of these 6; docs/segmentation.md).
+  SegmentationParams p;
+  p.method = SegmentMethod::kSphereGrow;
+  const HandSegmenter seg(p);
+  Match m;
+  for (int i = 0; i < 3; ++i) {
+    const SynthFrame f = seq.Render(i);
+    const SegmentationResult r = seg.Segment(f.frame);
+    Score(f, r, m);
+    if (r.hands.size() == 2) {
+      EXPECT_EQ(r.hands[0].person_id, r.hands[1].person_id);
+    }
+  }
+  EXPECT_EQ(m.gt, 6);
+  EXPECT_GE(m.found, 5);
+  EXPECT_LE(m.pred, 6);
+}
+
+TEST(SegmentationScenes, TwoPeopleOneHandEach) {
+  const SynthSequence seq(Scene(1, 2, 1.5, 2.2), FastKinect(), 21);
+  const HandSegmenter seg;
+  Match m;
+  for (int i = 0; i < 3; ++i) {
+    const SynthFrame f = seq.Render(i);
+    const SegmentationResult r = seg.Segment(f.frame);
+    EXPECT_GE(r.people.size(), 2u);
+    Score(f, r, m);
+    if (r.hands.size() == 2) {
+      EXPECT_NE(r.hands[0].person_id, r.hands[1].person_id);
+    }
+  }
+  EXPECT_EQ(m.gt, 6);
+  EXPECT_GE(m.found, 5);
+  EXPECT_LE(m.pred, 6);
+}
+
+TEST(SegmentationScenes, EmptyRoomAndInvalidDepthGiveEmptyResults) {
+  const RgbdCalibration calib = FastKinect();
+  RgbdFrame f;
+  f.calibration = calib;
+  f.depth_unit_m = 0.001;
+  f.depth = cv::Mat(calib.depth.size(), CV_16UC1, cv::Scalar(0));
+  const HandSegmenter seg;
+  SegmentationResult r = seg.Segment(f);
+  EXPECT_TRUE(r.hands.empty());
+  EXPECT_TRUE(r.people.empty());
+  // A bare wall at 2.5 m: a layer, but flat and too wide for a person; no hand.
+  f.depth.setTo(2500);
+  r = seg.Segment(f);
+  EXPECT_TRUE(r.hands.empty());
+  EXPECT_TRUE(r.people.empty());
+}
+
+// A hand-made metric scene: body at 1.5 m, a grey (non-skin) box in front at 1.0 m, the hand at
+// 1.2 m, and a skin-coloured disc behind the hand at 1.4 m.
+struct SkinScene {
+  RgbdFrame frame;
+  cv::Mat skin;  // colour frame = depth frame (identity extrinsics, same intrinsics)
+  cv::Point palm{200, 90};
+  cv::Point box{100, 150};
+};
+SkinScene MakeSkinScene() {
+  SkinScene s;
+  const cv::Size size(320, 240);
+  s.frame.calibration = GenericCalibration(size, size, 0.001);
+  s.frame.depth_unit_m = 0.001;
+  s.frame.depth = cv::Mat(size, CV_16UC1, cv::Scalar(0));
+  s.skin = cv::Mat(size, CV_8UC1, cv::Scalar(0));
+  cv::Mat& d = s.frame.depth;
+  cv::rectangle(d, cv::Rect(60, 40, 200, 200), cv::Scalar(1500), cv::FILLED);           // body
+  cv::circle(d, {240, 180}, 12, cv::Scalar(1400), cv::FILLED);                           // distractor
+  cv::circle(s.skin, {240, 180}, 12, cv::Scalar(255), cv::FILLED);
+  cv::rectangle(d, cv::Rect(s.box.x - 10, s.box.y - 10, 20, 20), cv::Scalar(1000), cv::FILLED);  // box
+  cv::line(d, s.palm, s.palm + cv::Point(0, 60), cv::Scalar(1200), 12);                 // forearm
+  cv::circle(d, s.palm, 10, cv::Scalar(1200), cv::FILLED);                               // palm
+  for (int k = -2; k <= 2; ++k)                                                          // fingers
+    cv::line(d, s.palm + cv::Point(4 * k, 0), s.palm + cv::Point(5 * k, -18), cv::Scalar(1200), 3);
+  cv::Mat hand = d == 1200;
+  s.skin.setTo(255, hand);
+  return s;
+}
+
+TEST(SegmentationCandidates, NearestSkinPointSkipsNearerNonSkinAndFartherSkin) {
+  const SkinScene s = MakeSkinScene();
+  SegmentationParams p;
+  p.find_people = false;  // the whole frame is one layer: the choice of candidate alone is tested
+  const HandSegmenter seg(p);
+  // Depth only: the nearest point is the box.
+  SegmentationResult r = seg.Segment(s.frame);
+  ASSERT_FALSE(r.candidates.empty());
+  EXPECT_FALSE(r.candidates[0].from_skin);
+  EXPECT_LE(cv::norm(r.candidates[0].px - s.box), 15.0);
+  // With skin: the hand, not the box in front of it nor the skin disc behind it.
+  r = seg.Segment(s.frame, s.skin);
+  ASSERT_EQ(r.hands.size(), 1u);
+  ASSERT_EQ(r.candidates.size(), 1u);
+  EXPECT_TRUE(r.candidates[0].from_skin);
+  EXPECT_NEAR(r.candidates[0].depth_units, 1200, 1);
+  const cv::Point pc(int(std::lround(r.hands[0].palm_center_px.x)), int(std::lround(r.hands[0].palm_center_px.y)));
+  EXPECT_EQ(s.frame.depth.at<uint16_t>(pc), 1200) << pc;  // on the hand
+  EXPECT_NEAR(r.hands[0].mean_depth_m, 1.2, 0.01);
+}
+
+TEST(SegmentationCandidates, SkinMaskAtDepthFollowsTheCalibration) {
+  const SkinScene s = MakeSkinScene();
+  const cv::Mat at = SkinMaskAtDepth(s.frame.depth, 0.001, s.frame.calibration, s.skin);
+  // Identity extrinsics and equal intrinsics: the mask maps onto itself where depth is valid.
+  EXPECT_EQ(cv::countNonZero(at != (s.skin & (s.frame.depth > 0))), 0);
+  // An ROI gives the same pixels.
+  const cv::Rect roi(180, 60, 50, 50);
+  EXPECT_EQ(cv::countNonZero(SkinMaskAtDepth(s.frame.depth, 0.001, s.frame.calibration, s.skin, roi) != at(roi)), 0);
+}
+
+TEST(SegmentationRelativeDepth, FindsTheHandWithoutMetricFields) {
+  const SynthSequence seq(Scene(1, 1), FastKinect(), 11);
+  const SynthFrame f = seq.Render(0);
+  // Senz3D-like: min-max normalised to 1..254 (near = small), 0 = invalid.
+  RgbdFrame rel = f.frame;
+  // 0.5 .. 3.5 m mapped to 1..254; farther is lost (the Senz3D far speckle is invalid too).
+  cv::Mat d;
+  f.frame.depth.convertTo(d, CV_32F);
+  d = (d - 500.0) * (253.0 / 3000.0) + 1.0;
+  d.convertTo(rel.depth, CV_16U);
+  rel.depth.setTo(0, (f.frame.depth == 0) | (f.frame.depth > 3500));
+  rel.depth_unit_m = 0;
+  const HandSegmenter seg;
+  const SegmentationResult r = seg.Segment(rel);
+  Match m;
+  Score(f, r, m);
+  EXPECT_EQ(m.found, 1);
+  ASSERT_FALSE(r.hands.empty());
+  EXPECT_FALSE(r.hands[0].metric);
+  EXPECT_TRUE(std::isnan(r.hands[0].palm_center_m.x));
+  EXPECT_TRUE(std::isnan(r.hands[0].area_m2));
+}
+
+TEST(SegmentationContract, RejectsBadInputAndParams) {
+  const HandSegmenter seg;
+  RgbdFrame f;
+  f.calibration = FastKinect();
+  f.depth = cv::Mat(f.calibration.depth.size(), CV_8UC1, cv::Scalar(0));
+  EXPECT_THROW(seg.Segment(f), InvalidArgument);
+  f.depth = cv::Mat(100, 100, CV_16UC1, cv::Scalar(0));
+  EXPECT_THROW(seg.Segment(f), InvalidArgument);  // size mismatch with the calibration
+  f.depth = cv::Mat(f.calibration.depth.size(), CV_16UC1, cv::Scalar(0));
+  EXPECT_THROW(seg.Segment(f, cv::Mat(10, 10, CV_8UC1)), InvalidArgument);  // skin not at colour size
+  SegmentationParams p;
+  p.sphere.radius_m = -1;
+  p.candidates.max_hands_per_person = 3;
+  EXPECT_EQ(p.Validate().size(), 2u);
+  EXPECT_THROW(HandSegmenter{p}, InvalidArgument);
+  try {
+    HandSegmenter{p};
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("sphere.radius_m"), std::string::npos) << e.what();
+  }
+  EXPECT_TRUE(SegmentationParams{}.Validate().empty());
+}
+
+TEST(SegmentationNames, RoundTrip) {
+  for (const std::string& n : SegmentMethodNames()) {
+    const auto m = SegmentMethodFromString(n);
+    ASSERT_TRUE(m) << n;
+    EXPECT_EQ(ToString(*m), n);
+  }
+  EXPECT_EQ(SegmentMethodFromString("Sphere_Grow"), SegmentMethod::kSphereGrow);
+  EXPECT_FALSE(SegmentMethodFromString("blob"));
+}
+
+TEST(SegmentationPeople, TwoPeopleAreTwoLayers) {
+  const SynthSequence seq(Scene(1, 2, 1.5, 2.2), FastKinect(), 21);
+  const SynthFrame f = seq.Render(0);
+  const std::vector<Person> people = SegmentPeople(f.frame.depth, 0.001, f.frame.calibration.depth);
+  ASSERT_GE(people.size(), 2u);
+  // Each of the two largest layers covers most of one ground-truth person and little of the other.
+  for (size_t i = 0; i < 2; ++i) {
+    const Person& p = people[i];
+    int best = 0, total = cv::countNonZero(p.mask);
+    for (int id = 1; id <= 2; ++id) best = std::max(best, cv::countNonZero((f.person_mask(p.bbox_px) == id) & p.mask));
+    EXPECT_GE(best, 0.9 * total);
+    EXPECT_TRUE(p.full_size);
+    EXPECT_GT(p.depth_m, 1.3);
+  }
+}
+
+TEST(HandJson, WritesFieldsAndNullsForRelativeDepth) {
+  HandObservation h;
+  h.id = 2;
+  h.person_id = 1;
+  h.bbox_px = {3, 4, 5, 6};
+  h.palm_center_px = {5.5, 6.25};
+  h.area_px = 17;
+  h.contour = {{3, 4}, {7, 4}, {7, 9}};
+  const std::string j = HandToJson(h, {.contour = true});
+  EXPECT_NE(j.find("\"id\":2"), std::string::npos) << j;
+  EXPECT_NE(j.find("\"bbox\":[3,4,5,6]"), std::string::npos) << j;
+  EXPECT_NE(j.find("\"palm_center_m\":null"), std::string::npos) << j;
+  EXPECT_NE(j.find("\"contour\":[[3,4],[7,4],[7,9]]"), std::string::npos) << j;
+  EXPECT_EQ(j.find("gesture"), std::string::npos) << j;
+  h.gesture = "open";
+  h.finger_count = 5;
+  const std::string line = FrameHandsToJson(7, 1000, {h});
+  EXPECT_NE(line.find("\"frame\":7"), std::string::npos) << line;
+  EXPECT_NE(line.find("\"gesture\":\"open\""), std::string::npos) << line;
+  EXPECT_EQ(line.find('\n'), std::string::npos);
+}
+
+TEST(SegmentationCli, SegmentAndEvalOnASyntheticRecording) {
+  test::TempDir tmp("seg_cli");
+  const auto rec = tmp / "rec";
+  const auto out = tmp / "out";
+  ASSERT_EQ(test::RunCli("-q synth --out " + test::ShellQuote(rec) + " --frames 2 --seed 4 --color-size 96x54").code, 0);
+  const test::CliResult seg = test::RunCli("-q segment " + test::ShellQuote(rec) + " --out " + test::ShellQuote(out));
+  ASSERT_EQ(seg.code, 0) << seg.out;
+  EXPECT_NE(seg.out.find("2 frames"), std::string::npos) << seg.out;
+  EXPECT_TRUE(std::filesystem::exists(out / "hand_masks" / "000001.png"));
+  EXPECT_TRUE(std::filesystem::exists(out / "overlays" / "000000.png"));
+  EXPECT_TRUE(std::filesystem::exists(out / "contact_sheet.png"));
+  std::ifstream jl(out / "hands.jsonl");
+  std::string line;
+  int lines = 0;
+  while (std::getline(jl, line)) {
+    ++lines;
+    EXPECT_NE(line.find("\"hands\":["), std::string::npos);
+  }
+  EXPECT_EQ(lines, 2);
+  const test::CliResult ev = test::RunCli("-q eval segment " + test::ShellQuote(rec) + " --method sphere --json");
+  ASSERT_EQ(ev.code, 0) << ev.out;
+  EXPECT_NE(ev.out.find("\"method\": \"sphere\""), std::string::npos) << ev.out;
+  EXPECT_NE(ev.out.find("\"recall\""), std::string::npos) << ev.out;
+  EXPECT_EQ(test::RunCli("-q segment " + test::ShellQuote(rec) + " --out " + test::ShellQuote(out) + " --method blob").code, 2);
+}
+
+}  // namespace
+}  // namespace rgbdhand
