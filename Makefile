@@ -49,6 +49,8 @@ demo: build
 	$(RGBDHAND) cloud $(DEMO)/scene --frame 0 --out $(DEMO)/frame0.ply
 	$(RGBDHAND) register $(DEMO)/scene --out $(DEMO)/registered --overwrite
 	$(RGBDHAND) fill-holes $(DEMO)/scene --out $(DEMO)/filled --overwrite
+	$(RGBDHAND) segment $(DEMO)/scene --out $(DEMO)/hands
+	$(RGBDHAND) eval segment $(DEMO)/scene --method sphere
 	@echo
 	@echo "Demo results in $(DEMO)/:"
 	@echo "  scene/       synthetic RGB-D recording with ground truth (TUM layout + calibration.yml + groundtruth.jsonl)"
@@ -56,6 +58,7 @@ demo: build
 	@echo "  frame0.ply   frame 0 as a coloured point cloud in metres"
 	@echo "  registered/  colour registered to the depth camera"
 	@echo "  filled/      depth with holes filled"
+	@echo "  hands/       hand masks, overlays, hands.jsonl (palm centres, contours) and contact_sheet.png"
 
 bench: build
 	$(BUILD)/bin/rgbdhand_bench

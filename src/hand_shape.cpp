@@ -289,21 +289,9 @@ std::vector<std::string> HandShapeParams::Validate() const {
   return errors;
 }
 
-namespace {
-
-void ThrowIfInvalidParams(const HandShapeParams& params, const char* function) {
-  const std::vector<std::string> errors = params.Validate();
-  if (errors.empty()) return;
-  std::string message = std::string(function) + ": invalid HandShapeParams: ";
-  for (size_t i = 0; i < errors.size(); ++i) message += (i ? "; " : "") + errors[i];
-  throw InvalidArgument(message);
-}
-
-}  // namespace
-
 cv::Mat CleanHandMask(const cv::Mat& mask, const HandShapeParams& params) {
   internal::RequireType(mask, CV_8UC1, "CleanHandMask", "mask");
-  ThrowIfInvalidParams(params, "CleanHandMask");
+  ThrowIfInvalid(params.Validate(), "CleanHandMask: invalid HandShapeParams");
   const cv::Mat clean = CleanPadded(PaddedBinary(mask), params);
   return clean(cv::Rect(kPad, kPad, mask.cols, mask.rows)).clone();
 }
@@ -329,7 +317,7 @@ PalmCenter PalmCenterByErosion(const cv::Mat& mask, double stop_fraction) {
 std::optional<HandObservation> DescribeHand(const cv::Mat& mask, const cv::Rect& bbox_px, const HandDepth& depth,
                                             const HandShapeParams& params, std::optional<cv::Point2d> arm_hint_px) {
   internal::RequireType(mask, CV_8UC1, "DescribeHand", "mask");
-  ThrowIfInvalidParams(params, "DescribeHand");
+  ThrowIfInvalid(params.Validate(), "DescribeHand: invalid HandShapeParams");
   if (bbox_px.size() != mask.size()) {
     throw InvalidArgument("DescribeHand: bbox_px must have the mask's size " + internal::SizeString(mask.size()) +
                           " (got " + internal::SizeString(bbox_px.size()) + ")");

@@ -12,13 +12,6 @@ namespace rgbdhand {
 
 namespace {
 
-void ThrowIfInvalid(const std::vector<std::string>& errors, const char* function, const char* what) {
-  if (errors.empty()) return;
-  std::string message = std::string(function) + ": invalid " + what + ": ";
-  for (size_t i = 0; i < errors.size(); ++i) message += (i ? "; " : "") + errors[i];
-  throw InvalidArgument(message);
-}
-
 void RequireMetricDepth(const cv::Mat& depth, double depth_unit_m, const CameraIntrinsics& k, const char* function) {
   internal::RequireType(depth, CV_16UC1, function, "depth");
   if (!(depth_unit_m > 0)) {
@@ -350,7 +343,7 @@ PointingEstimate ByFingerLine(const HandObservation& hand, const cv::Mat& depth,
 
 PointingEstimate EstimatePointing(const HandObservation& hand, const cv::Mat& depth, double depth_unit_m,
                                   const CameraIntrinsics& k, const PointingParams& params) {
-  ThrowIfInvalid(params.Validate(), "EstimatePointing", "PointingParams");
+  ThrowIfInvalid(params.Validate(), "EstimatePointing: invalid PointingParams");
   internal::RequireType(depth, CV_16UC1, "EstimatePointing", "depth");
   PointingEstimate none;
   none.method = params.method;
@@ -374,7 +367,7 @@ std::vector<std::string> PlaneFitParams::Validate() const {
 
 std::optional<Plane> FitDominantPlane(const cv::Mat& depth, double depth_unit_m, const CameraIntrinsics& k,
                                       const PlaneFitParams& params, const cv::Mat& exclude) {
-  ThrowIfInvalid(params.Validate(), "FitDominantPlane", "PlaneFitParams");
+  ThrowIfInvalid(params.Validate(), "FitDominantPlane: invalid PlaneFitParams");
   RequireMetricDepth(depth, depth_unit_m, k, "FitDominantPlane");
   if (!exclude.empty()) {
     internal::RequireType(exclude, CV_8UC1, "FitDominantPlane", "exclude");
@@ -452,7 +445,7 @@ std::vector<std::string> RayMarchParams::Validate() const {
 std::optional<SurfaceHit> MarchRay(const cv::Point3d& origin_m, const cv::Vec3d& direction, const cv::Mat& depth,
                                    double depth_unit_m, const CameraIntrinsics& k, const RayMarchParams& params,
                                    const cv::Mat& regions, const cv::Mat& ignore) {
-  ThrowIfInvalid(params.Validate(), "MarchRay", "RayMarchParams");
+  ThrowIfInvalid(params.Validate(), "MarchRay: invalid RayMarchParams");
   RequireMetricDepth(depth, depth_unit_m, k, "MarchRay");
   if (!regions.empty()) {
     internal::RequireType(regions, CV_32SC1, "MarchRay", "regions");
@@ -589,7 +582,7 @@ std::vector<std::string> HandStateFilterParams::Validate() const {
 }
 
 HandStateFilter::HandStateFilter(const HandStateFilterParams& params) : params_(params) {
-  ThrowIfInvalid(params.Validate(), "HandStateFilter", "HandStateFilterParams");
+  ThrowIfInvalid(params.Validate(), "HandStateFilter: invalid HandStateFilterParams");
 }
 
 HandState HandStateFilter::Update(HandState observed) {

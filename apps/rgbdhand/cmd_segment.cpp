@@ -24,6 +24,13 @@
 namespace rgbdhand::cli {
 namespace {
 
+/// A default for --help: shortest decimal form.
+std::string Number(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
 namespace fs = std::filesystem;
 
 std::string MethodList() {
@@ -208,10 +215,10 @@ void AddSegOptions(CLI::App& cmd, SegOptions& o, bool eval) {
       ->check(CLI::IsMember({"", "skin"}));
   cmd.add_option("--skin-method", o.skin_method, "Skin method for --fuse skin (a fixed-rule one: hsv, ycbcr, fix, fixhue)")
       ->capture_default_str();
-  cmd.add_option("--sphere-radius-m", o.sphere_radius_m, "sphere, sphere-grow: radius, metres (default 0.14)")
+  cmd.add_option("--sphere-radius-m", o.sphere_radius_m, "sphere, sphere-grow: radius, metres (default " + Number(SphereParams{}.radius_m) + ")")
       ->check(CLI::Range(0.0, 1.0));
   cmd.add_option("--max-hands", o.max_hands, "Hands per person at most, 1 or 2")->capture_default_str()->check(CLI::Range(1, 2));
-  cmd.add_option("--wrist-cut-radii", o.wrist_cut_radii, "Wrist cut this many palm radii from the palm centre (default 1.2)")
+  cmd.add_option("--wrist-cut-radii", o.wrist_cut_radii, "Wrist cut this many palm radii from the palm centre (default " + Number(HandShapeParams{}.wrist_cut_palm_radii) + ")")
       ->check(CLI::Range(0.5, 4.0));
   cmd.add_option("--palm-center", o.palm_center, "Palm centre used: dt (distance-transform maximum) or erosion")
       ->check(CLI::IsMember({"", "dt", "erosion"}));

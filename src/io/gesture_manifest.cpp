@@ -11,6 +11,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "rgbdhand/camera.h"
+#include "io/csv.h"
 #include "rgbdhand/error.h"
 #include "rgbdhand/image_io.h"
 
@@ -24,15 +25,6 @@ constexpr std::array<const char*, 7> kColumns = {"id", "subject", "label", "colo
                                                  "depth_unit_m"};
 /// Kinect v1 depth focal length (pixels at 640x480), the camera of the ASL recordings.
 constexpr double kKinect1FocalPx = 575.8;
-
-std::vector<std::string> SplitCsv(const std::string& line) {
-  std::vector<std::string> cells;
-  std::string cell;
-  std::stringstream ss(line);
-  while (std::getline(ss, cell, ',')) cells.push_back(cell);
-  if (!line.empty() && line.back() == ',') cells.push_back("");
-  return cells;
-}
 
 std::string Where(const fs::path& manifest, int line) {
   return "gesture manifest " + manifest.string() + (line > 0 ? ":" + std::to_string(line) : std::string());
@@ -75,7 +67,7 @@ std::vector<GestureSample> ReadGestureManifest(const fs::path& manifest) {
     ++line_no;
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty()) continue;
-    const std::vector<std::string> cells = SplitCsv(line);
+    const std::vector<std::string> cells = internal::SplitCsvLine(line);
     if (header) {
       for (size_t i = 0; i < cells.size(); ++i) column[cells[i]] = static_cast<int>(i);
       for (const char* name : kColumns) {

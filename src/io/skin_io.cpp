@@ -6,6 +6,7 @@
 #include <opencv2/ml.hpp>
 #include <opencv2/objdetect.hpp>
 
+#include "io/csv.h"
 #include "rgbdhand/error.h"
 #include "rgbdhand/image_io.h"
 #include "rgbdhand/skin_io.h"
@@ -18,15 +19,6 @@ namespace {
 
 constexpr const char* kModelKind = "rgbdhand-skin-model";
 constexpr int kModelVersion = 1;
-
-std::vector<std::string> SplitCsv(const std::string& line) {
-  std::vector<std::string> cells;
-  std::string cell;
-  std::stringstream ss(line);
-  while (std::getline(ss, cell, ',')) cells.push_back(cell);
-  if (!line.empty() && line.back() == ',') cells.push_back("");
-  return cells;
-}
 
 }  // namespace
 
@@ -42,7 +34,7 @@ std::vector<SkinManifestEntry> ReadSkinManifest(const fs::path& manifest) {
     ++line_no;
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty()) continue;
-    const std::vector<std::string> cells = SplitCsv(line);
+    const std::vector<std::string> cells = internal::SplitCsvLine(line);
     if (header) {
       if (cells.size() != 3 || cells[0] != "id" || cells[1] != "image" || cells[2] != "mask") {
         throw IoError("skin manifest " + manifest.string() + ": the header must be 'id,image,mask' (got '" + line + "')");
