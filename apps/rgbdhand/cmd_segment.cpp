@@ -171,6 +171,20 @@ cv::Mat Overlay(const RgbdFrame& f, const SegmentationResult& r, const cv::Mat& 
   return out;
 }
 
+/// The part of an overlay around the frame's hands (their boxes with a margin of half their size,
+/// at least 64 px, square-ish), so that a contact-sheet tile shows the masks and not the room; the
+/// whole overlay when there is no hand.
+cv::Mat HandCloseUp(const cv::Mat& overlay, const std::vector<HandObservation>& hands) {
+  if (hands.empty()) return overlay;
+  cv::Rect box = hands.front().bbox_px;
+  for (const HandObservation& h : hands) box |= h.bbox_px;
+  const int side = std::max({64, box.width * 2, box.height * 2});
+  const cv::Point centre(box.x + box.width / 2, box.y + box.height / 2);
+  const cv::Rect view = cv::Rect(centre.x - side / 2, centre.y - side / 2, side, side) &
+                        cv::Rect(0, 0, overlay.cols, overlay.rows);
+  return view.area() > 0 ? overlay(view) : overlay;
+}
+
 cv::Mat ContactSheet(const std::vector<std::pair<std::string, cv::Mat>>& tiles, int tile_w) {
   if (tiles.empty()) return {};
   const int cols = std::min<int>(8, int(tiles.size()));
@@ -260,6 +274,7 @@ struct SegmentCmd {
   std::string out;
   int limit = 0;
   int sheet_tiles = 48;
+  bool sheet_full_frames = false;
   bool contour = false;
   bool no_overlays = false;
 };
@@ -311,7 +326,10 @@ void RunSegment(const SegmentCmd& o, const GlobalOptions& g) {
       }
       const cv::Mat ov = Overlay(f, r, gt_mask);
       if (!o.no_overlays) WriteImage(out / "overlays" / name, ov);
-      if (in_sheet[size_t(i)]) sheet.emplace_back(src.Name(i) + " (" + std::to_string(r.hands.size()) + ")", ov);
+      if (in_sheet[size_t(i)]) {
+        sheet.emplace_back(src.Name(i) + " (" + std::to_string(r.hands.size()) + ")",
+                           o.sheet_full_frames ? ov : HandCloseUp(ov, r.hands));
+      }
     }
     progress.Update(i + 1);
   }
@@ -521,6 +539,8 @@ void AddSegmentCommands(CLI::App& app, const GlobalOptions& g) {
         ->capture_default_str()
         ->check(CLI::Range(1, 400));
     cmd->add_flag("--contour", o->contour, "Write each hand's contour into hands.jsonl");
+    cmd->add_flag("--sheet-full-frames", o->sheet_full_frames,
+                  "Contact sheet tiles show whole frames (default: close-ups around the frame's hands)");
     cmd->add_flag("--no-overlays", o->no_overlays, "Do not write DIR/overlays/ (the contact sheet is still written)");
     cmd->callback([o, &g] { RunSegment(*o, g); });
   }
