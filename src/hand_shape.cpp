@@ -354,7 +354,6 @@ std::optional<HandObservation> DescribeHand(const cv::Mat& mask, const cv::Rect&
   cv::Mat dist = Distance(work);
   PalmCenter dt = MaxOfDistance(dist, params.dt_plateau_fraction);
   if (!dt.found) return std::nullopt;
-  const int area_before = cv::countNonZero(work);
 
   // Hand axis: principal axis of the mask (image moments).
   const cv::Moments mo = cv::moments(work, true);
@@ -449,7 +448,6 @@ std::optional<HandObservation> DescribeHand(const cv::Mat& mask, const cv::Rect&
                           tight.height);
   hand.mask = work(tight).clone();
   hand.area_px = cv::countNonZero(hand.mask);
-  (void)area_before;
   hand.palm_center_dt_px = dt.px + to_image;
   hand.palm_center_erosion_px = (erosion.found ? erosion.px : dt.px) + to_image;
   hand.palm_center_px = chosen.px + to_image;

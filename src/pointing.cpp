@@ -86,9 +86,7 @@ std::vector<std::string> PointingParams::Validate() const {
   if (histogram_bins < 2 || histogram_bins > 64) {
     e.push_back("histogram_bins must be in 2..64 (got " + std::to_string(histogram_bins) + ")");
   }
-  if (point_stride_px < 1 || point_stride_px > 8) {
-    e.push_back("point_stride_px must be in 1..8 (got " + std::to_string(point_stride_px) + ")");
-  }
+  if (max_points < 10) e.push_back("max_points must be >= 10 (got " + std::to_string(max_points) + ")");
   if (!(finger_length_m > 0 && finger_length_m <= 0.3)) {
     e.push_back("finger_length_m must be in (0, 0.3] (got " + std::to_string(finger_length_m) + ")");
   }
@@ -109,52 +107,6 @@ std::vector<std::string> PointingParams::Validate() const {
     e.push_back("max_tip_depth_jump_m must be > 0 (got " + std::to_string(max_tip_depth_jump_m) + ")");
   }
   return e;
-}
-
-PrincipalAxes ComputePrincipalAxes(const std::vector<cv::Point3d>& points_m) {
-  if (points_m.size() < 3) {
-    throw InvalidArgument("ComputePrincipalAxes: at least 3 points are needed (got " +
-                          std::to_string(points_m.size()) + ")");
-  }
-  PrincipalAxes out;
-  out.count = static_cast<int>(points_m.size());
-  cv::Vec3d mean(0, 0, 0);
-  for (const cv::Point3d& p : points_m) mean += ToVec(p);
-  mean /= static_cast<double>(points_m.size());
-  cv::Matx33d cov = cv::Matx33d::zeros();
-  for (const cv::Point3d& p : points_m) {
-    const cv::Vec3d d = ToVec(p) - mean;
-    cov += d * d.t();
-  }
-  cov *= 1.0 / static_cast<double>(points_m.size());
-  cv::Mat values, vectors;
-  cv::eigen(cv::Mat(cov), values, vectors);  // descending; rows are eigenvectors
-  out.center_m = ToPoint(mean);
-  for (int i = 0; i < 3; ++i) {
-    out.eigenvalues[i] = std::max(0.0, values.at<double>(i));
-    out.eigenvectors[static_cast<size_t>(i)] =
-        Unit(cv::Vec3d(vectors.at<double>(i, 0), vectors.at<double>(i, 1), vectors.at<double>(i, 2)));
-  }
-  return out;
-}
-
-std::vector<cv::Point3d> HandPoints(const HandObservation& hand, const cv::Mat& depth, double depth_unit_m,
-                                    const CameraIntrinsics& k, int stride_px) {
-  std::vector<cv::Point3d> points;
-  if (!(depth_unit_m > 0) || hand.mask.empty()) return points;
-  RequireMetricDepth(depth, depth_unit_m, k, "HandPoints");
-  if (stride_px < 1) throw InvalidArgument("HandPoints: stride_px must be >= 1 (got " + std::to_string(stride_px) + ")");
-  const cv::Rect frame(0, 0, depth.cols, depth.rows);
-  const cv::Rect box = hand.bbox_px & frame;
-  points.reserve(static_cast<size_t>(hand.area_px / (stride_px * stride_px) + 1));
-  for (int r = box.y; r < box.br().y; r += stride_px) {
-    const uint16_t* d = depth.ptr<uint16_t>(r);
-    const uint8_t* m = hand.mask.ptr<uint8_t>(r - hand.bbox_px.y);
-    for (int c = box.x; c < box.br().x; c += stride_px) {
-      if (m[c - hand.bbox_px.x] && d[c]) points.push_back(BackProject(k, c, r, d[c] * depth_unit_m));
-    }
-  }
-  return points;
 }
 
 namespace {
@@ -263,26 +215,37 @@ PointingEstimate ByFingerLine(const HandObservation& hand, const cv::Mat& depth,
   const double exclusion = params.finger_exclusion_palm_radii * r;
   const double length2 = params.finger_length_m * params.finger_length_m;
 
-  std::vector<cv::Point3f> finger;
-  const cv::Rect frame(0, 0, depth.cols, depth.rows);
-  const cv::Rect box = hand.bbox_px & frame;
+  // Every hand point with depth, back-projected once; the image pixel stays beside it for the first,
+  // image-space selection.
+  struct HandPoint {
+    cv::Point2d px;
+    cv::Vec3d m;
+  };
+  std::vector<HandPoint> hand_points;
+  hand_points.reserve(static_cast<size_t>(hand.area_px));
+  const cv::Rect box = hand.bbox_px & cv::Rect(0, 0, depth.cols, depth.rows);
   for (int row = box.y; row < box.br().y; ++row) {
     const uint16_t* d = depth.ptr<uint16_t>(row);
     const uint8_t* m = hand.mask.ptr<uint8_t>(row - hand.bbox_px.y);
     for (int col = box.x; col < box.br().x; ++col) {
-      if (!m[col - hand.bbox_px.x] || !d[col]) continue;
-      const cv::Point2d q = cv::Point2d(col, row) - palm;
-      const double along = q.dot(axis2);
-      if (along < exclusion) continue;
-      const double across = std::abs(q.x * axis2.y - q.y * axis2.x);
-      if (across > halfwidth) continue;
-      const double z = d[col] * unit;
-      if (z - tip_z > params.max_tip_depth_jump_m + params.finger_length_m) continue;
-      const cv::Point3d p = BackProject(k, col, row, z);
-      const cv::Point3d dp = p - tip_3d;
-      if (dp.dot(dp) > length2) continue;
-      finger.emplace_back(static_cast<float>(p.x), static_cast<float>(p.y), static_cast<float>(p.z));
+      if (m[col - hand.bbox_px.x] && d[col]) {
+        hand_points.push_back({cv::Point2d(col, row), ToVec(BackProject(k, col, row, d[col] * unit))});
+      }
     }
+  }
+  // First selection: beyond the palm, near the tip-to-palm line in the image, near the tip in 3D.
+  std::vector<cv::Point3f> finger;
+  const cv::Vec3d tip_v = ToVec(tip_3d);
+  for (const HandPoint& hp : hand_points) {
+    const cv::Point2d q = hp.px - palm;
+    const double along = q.dot(axis2);
+    if (along < exclusion) continue;
+    const double across = std::abs(q.x * axis2.y - q.y * axis2.x);
+    if (across > halfwidth) continue;
+    if (hp.m[2] - tip_z > params.max_tip_depth_jump_m + params.finger_length_m) continue;
+    const cv::Vec3d dp = hp.m - tip_v;
+    if (dp.dot(dp) > length2) continue;
+    finger.emplace_back(static_cast<float>(hp.m[0]), static_cast<float>(hp.m[1]), static_cast<float>(hp.m[2]));
   }
   if (static_cast<int>(finger.size()) < params.min_finger_points) return e;
   cv::Vec6f line;
@@ -296,26 +259,19 @@ PointingEstimate ByFingerLine(const HandObservation& hand, const cv::Mat& depth,
   // The first selection is cut by image-space bounds, slanted to the finger in 3D, which tilts the
   // fit. Select again around the fitted line, cut perpendicular to it, and fit again (twice: the
   // second pass starts from a line already along the finger).
-  std::vector<cv::Vec3d> all;  // every hand point (metres)
-  all.reserve(static_cast<size_t>(hand.area_px));
-  for (int row = box.y; row < box.br().y; ++row) {
-    const uint16_t* d = depth.ptr<uint16_t>(row);
-    const uint8_t* m = hand.mask.ptr<uint8_t>(row - hand.bbox_px.y);
-    for (int col = box.x; col < box.br().x; ++col) {
-      if (m[col - hand.bbox_px.x] && d[col]) all.push_back(ToVec(BackProject(k, col, row, d[col] * unit)));
-    }
-  }
   for (int pass = 0; pass < 2; ++pass) {
     const double radius2 = params.finger_radius_m * params.finger_radius_m;
     double t_tip = -1e300;
-    for (const cv::Vec3d& p : all) {
+    for (const HandPoint& hp : hand_points) {
+      const cv::Vec3d& p = hp.m;
       const double t = (p - on_line).dot(dir);
       const cv::Vec3d off = p - on_line - t * dir;
       if (off.dot(off) <= radius2) t_tip = std::max(t_tip, t);
     }
     std::vector<cv::Point3f> again;
     const double t_from = t_tip - params.finger_fit_length_m;
-    for (const cv::Vec3d& p : all) {
+    for (const HandPoint& hp : hand_points) {
+      const cv::Vec3d& p = hp.m;
       const double t = (p - on_line).dot(dir);
       const cv::Vec3d off = p - on_line - t * dir;
       if (t >= t_from && off.dot(off) <= radius2) {
@@ -350,7 +306,7 @@ PointingEstimate EstimatePointing(const HandObservation& hand, const cv::Mat& de
   if (!(depth_unit_m > 0) || hand.mask.empty()) return none;
   RequireMetricDepth(depth, depth_unit_m, k, "EstimatePointing");
   if (params.method == PointingMethod::kFingerLine) return ByFingerLine(hand, depth, depth_unit_m, k, params);
-  return ByAxis(HandPoints(hand, depth, depth_unit_m, k, params.point_stride_px), params, k);
+  return ByAxis(HandPoints(hand, {depth, depth_unit_m, k}, {.max_points = params.max_points}), params, k);
 }
 
 std::vector<std::string> PlaneFitParams::Validate() const {

@@ -10,6 +10,7 @@
 /// The curve walks the contour from the wrist end at small angles to the wrist end at large angles.
 /// Fingertip::angle_deg is the absolute image angle (0 = +x, 90 = up), as hand.h defines it.
 
+#include <array>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -138,6 +139,16 @@ struct MomentParams {
   int max_points = 4000;              ///< Subsample to at most this many points (deterministic stride).
   std::vector<std::string> Validate() const;
 };
+
+/// The principal axes of a 3D point set (the hand frame of the moments, the pointing axis).
+struct PrincipalAxes {
+  cv::Point3d center_m{0, 0, 0};                ///< Mean point (metres for metric points).
+  cv::Vec3d eigenvalues{0, 0, 0};               ///< Of the covariance, descending, >= 0.
+  std::array<cv::Vec3d, 3> eigenvectors{};      ///< Unit, matching eigenvalues (signs as cv::eigen gives).
+  int count = 0;
+};
+/// \throws InvalidArgument when fewer than 3 points are given.
+PrincipalAxes ComputePrincipalAxes(const std::vector<cv::Point3d>& points);
 
 /// The hand's points: metres (BackProject) when depth is metric; (col, row, depth units x scale) when
 /// the depth is relative; (col, row, 0) when there is no depth (a silhouette).

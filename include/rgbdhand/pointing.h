@@ -25,6 +25,7 @@
 
 #include "rgbdhand/camera.h"
 #include "rgbdhand/hand.h"
+#include "rgbdhand/hand_features.h"  // PrincipalAxes, HandPoints
 
 namespace rgbdhand {
 
@@ -38,7 +39,8 @@ struct PointingParams {
   double extremity_radius_weight = 0.5;  ///< w_r of kExtremityCount (the paper tried 1, 0.5, 0.25,
                                          ///< 0.125); radius = w_r sqrt(lambda); (0, 4].
   int histogram_bins = 4;                ///< kProjectionHistogram bins (the paper's best: 4); 2..64.
-  int point_stride_px = 1;               ///< Hand points are taken every this many pixels; 1..8.
+  int max_points = 4000;                 ///< extremity, histogram: the hand's points are subsampled to at
+                                         ///< most this many (HandPoints); >= 10.
   double finger_length_m = 0.09;         ///< kFingerLine: finger points lie within this of the tip; (0, 0.3].
   double finger_exclusion_palm_radii = 1.3;  ///< kFingerLine: and farther than this many palm radii
                                              ///< from the palm centre (the palm is not the finger); 0..5.
@@ -53,21 +55,6 @@ struct PointingParams {
 
   std::vector<std::string> Validate() const;
 };
-
-/// The principal axes of a 3D point set.
-struct PrincipalAxes {
-  cv::Point3d center_m{0, 0, 0};
-  cv::Vec3d eigenvalues{0, 0, 0};                 ///< Descending, m^2.
-  std::array<cv::Vec3d, 3> eigenvectors{};        ///< Unit, matching eigenvalues.
-  int count = 0;
-};
-/// \throws InvalidArgument when fewer than 3 points are given.
-PrincipalAxes ComputePrincipalAxes(const std::vector<cv::Point3d>& points_m);
-
-/// The hand's 3D points (metres, depth camera frame): valid depths under the hand's mask, every
-/// `stride_px` pixels. Needs metric depth; empty otherwise.
-std::vector<cv::Point3d> HandPoints(const HandObservation& hand, const cv::Mat& depth, double depth_unit_m,
-                                    const CameraIntrinsics& k, int stride_px = 1);
 
 struct PointingEstimate {
   bool found = false;

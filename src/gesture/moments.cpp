@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "rgbdhand/camera.h"
+#include "rgbdhand/error.h"
 #include "rgbdhand/hand_features.h"
 
 namespace rgbdhand {
@@ -47,9 +48,13 @@ std::vector<cv::Point3d> HandPoints(const HandObservation& hand, const HandDepth
   return pts;
 }
 
-std::vector<double> CentralMoments3d(const std::vector<cv::Point3d>& points) {
-  std::vector<double> f(kMomentFeatureCount, 0.0);
-  if (points.size() < 4) return f;
+PrincipalAxes ComputePrincipalAxes(const std::vector<cv::Point3d>& points) {
+  if (points.size() < 3) {
+    throw InvalidArgument("ComputePrincipalAxes: at least 3 points are needed (got " + std::to_string(points.size()) +
+                          ")");
+  }
+  PrincipalAxes out;
+  out.count = static_cast<int>(points.size());
   cv::Point3d mean(0, 0, 0);
   for (const cv::Point3d& p : points) mean += p;
   mean *= 1.0 / double(points.size());
@@ -61,10 +66,23 @@ std::vector<double> CentralMoments3d(const std::vector<cv::Point3d>& points) {
   cov *= 1.0 / double(points.size());
   cv::Mat evals, evecs;
   cv::eigen(cv::Mat(cov), evals, evecs);  // descending; rows are eigenvectors
-  cv::Vec3d axis[3];
-  for (int i = 0; i < 3; ++i) axis[i] = cv::Vec3d(evecs.at<double>(i, 0), evecs.at<double>(i, 1), evecs.at<double>(i, 2));
-  double l[3];
-  for (int i = 0; i < 3; ++i) l[i] = std::max(0.0, evals.at<double>(i));
+  out.center_m = mean;
+  for (int i = 0; i < 3; ++i) {
+    out.eigenvalues[i] = std::max(0.0, evals.at<double>(i));
+    const cv::Vec3d v(evecs.at<double>(i, 0), evecs.at<double>(i, 1), evecs.at<double>(i, 2));
+    const double n = cv::norm(v);
+    out.eigenvectors[size_t(i)] = n > 0 ? v / n : cv::Vec3d(0, 0, 1);
+  }
+  return out;
+}
+
+std::vector<double> CentralMoments3d(const std::vector<cv::Point3d>& points) {
+  std::vector<double> f(kMomentFeatureCount, 0.0);
+  if (points.size() < 4) return f;
+  const PrincipalAxes pa = ComputePrincipalAxes(points);
+  const cv::Point3d mean = pa.center_m;
+  cv::Vec3d axis[3] = {pa.eigenvectors[0], pa.eigenvectors[1], pa.eigenvectors[2]};
+  double l[3] = {pa.eigenvalues[0], pa.eigenvalues[1], pa.eigenvalues[2]};
   // Sign axes 1 and 2 by their third moment (skew >= 0), axis 3 = 1 x 2 (a proper frame).
   for (int i = 0; i < 2; ++i) {
     double m3 = 0;
