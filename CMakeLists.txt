@@ -17,7 +17,7 @@ include(CMakePackageConfigHelpers)
 
 # ---- Dependencies (Debian packages; see ../shared/DEPENDENCIES.md) ---------------------------
 set(RGBDHAND_OPENCV_CORE_COMPONENTS core imgproc calib3d rgbd ml)
-find_package(OpenCV 4.6 REQUIRED COMPONENTS ${RGBDHAND_OPENCV_CORE_COMPONENTS} imgcodecs objdetect)
+find_package(OpenCV 4.6 REQUIRED COMPONENTS ${RGBDHAND_OPENCV_CORE_COMPONENTS} imgcodecs objdetect video videoio)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 CONFIG REQUIRED)
 
@@ -66,6 +66,9 @@ add_library(rgbdhand
   src/gesture/moments.cpp
   src/gesture/tree.cpp
   src/gesture/classifier.cpp
+  # tracking: hand tracking (issue 8)
+  src/tracking/tracker.cpp
+  src/tracking/tracking_eval.cpp
 )
 add_library(rgbdhand::rgbdhand ALIAS rgbdhand)
 # Per-pixel kernels: -O3 for loop vectorisation, and -fno-trapping-math so that the compiler may
@@ -81,6 +84,8 @@ target_compile_features(rgbdhand PUBLIC cxx_std_20)
 target_link_libraries(rgbdhand PUBLIC opencv_core opencv_imgproc opencv_ml PRIVATE opencv_calib3d opencv_rgbd Eigen3::Eigen)
 set_target_properties(rgbdhand PROPERTIES POSITION_INDEPENDENT_CODE ON)
 rgbdhand_warnings(rgbdhand)
+# tracking: cv::KalmanFilter lives in opencv_video (issue 8)
+target_link_libraries(rgbdhand PRIVATE opencv_video)
 
 # ---- Library: files and recordings -----------------------------------------------------------
 add_library(rgbdhand_io
@@ -99,6 +104,19 @@ add_library(rgbdhand_io
   src/io/hand_json.cpp
   # gestures: src/io/*.cpp for gesture models (issue 6)
   src/io/gesture_model_io.cpp
+  # tracking: tracking JSON (issue 8)
+  src/io/tracking_json.cpp
+  # run: the pipeline, its YAML config, JSON lines and overlays (issue 8)
+  src/pipeline/pipeline.cpp
+  src/pipeline/overlay.cpp
+  src/io/pipeline_config_io.cpp
+  src/io/frame_result_json.cpp
+  # sources: frame sources, bags, cameras (issue 8)
+  src/io/frame_source.cpp
+  src/io/rosbag_source.cpp
+  src/io/rosbag_impl.cpp
+  src/io/freenect_source.cpp
+  src/io/openni2_source.cpp
 )
 add_library(rgbdhand::io ALIAS rgbdhand_io)
 set_target_properties(rgbdhand_io PROPERTIES EXPORT_NAME io POSITION_INDEPENDENT_CODE ON)
@@ -108,6 +126,57 @@ target_include_directories(rgbdhand_io PUBLIC
   PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(rgbdhand_io PUBLIC rgbdhand PRIVATE opencv_imgcodecs opencv_objdetect nlohmann_json::nlohmann_json)
 rgbdhand_warnings(rgbdhand_io)
+# sources: optional frame-source components (issue 8). Each is on when its Debian package is found
+# (RGBDHAND_WITH_<X>=AUTO), required with ON (configure fails without it) or left out with OFF.
+# They are linked PRIVATE by absolute library path rather than through imported targets, so the
+# exported static rgbdhand::io lists plain paths in $<LINK_ONLY:...> and the installed package
+# config needs no find_dependency for them.
+set(RGBDHAND_WITH_ROSBAG AUTO CACHE STRING "ROS 1 bag input (librosbag-storage-dev libsensor-msgs-dev): AUTO, ON or OFF")
+set(RGBDHAND_WITH_FREENECT AUTO CACHE STRING "Kinect v1 input through libfreenect (libfreenect-dev): AUTO, ON or OFF")
+set(RGBDHAND_WITH_OPENNI2 AUTO CACHE STRING "OpenNI2 camera and .oni input (libopenni2-dev): AUTO, ON or OFF")
+find_package(PkgConfig QUIET)
+if(NOT RGBDHAND_WITH_ROSBAG STREQUAL "OFF")
+  # rosbag_storage's config runs python3 -c "import ament_package": pass -DPython3_EXECUTABLE=/usr/bin/python3.
+  find_package(rosbag_storage QUIET)
+  find_package(sensor_msgs QUIET)
+endif()
+if(rosbag_storage_FOUND AND sensor_msgs_FOUND)
+  target_include_directories(rgbdhand_io SYSTEM PRIVATE ${rosbag_storage_INCLUDE_DIRS} ${sensor_msgs_INCLUDE_DIRS})
+  target_link_libraries(rgbdhand_io PRIVATE ${rosbag_storage_LIBRARIES} ${sensor_msgs_LIBRARIES})
+  target_compile_definitions(rgbdhand_io PRIVATE RGBDHAND_HAVE_ROSBAG=1)
+  # ROS 1 message headers use std::allocator<void>::rebind, removed in C++20: this one file is C++17.
+  set_source_files_properties(src/io/rosbag_impl.cpp PROPERTIES COMPILE_OPTIONS "-std=gnu++17")
+  message(STATUS "rgbdhand: ROS bag input: yes (rosbag_storage ${rosbag_storage_VERSION})")
+elseif(RGBDHAND_WITH_ROSBAG STREQUAL "ON")
+  message(FATAL_ERROR "RGBDHAND_WITH_ROSBAG=ON but rosbag_storage/sensor_msgs were not found: apt-get install librosbag-storage-dev libsensor-msgs-dev (and pass -DPython3_EXECUTABLE=/usr/bin/python3)")
+else()
+  message(STATUS "rgbdhand: ROS bag input: no (install librosbag-storage-dev libsensor-msgs-dev)")
+endif()
+foreach(_rgbdhand_dev FREENECT OPENNI2)
+  if(_rgbdhand_dev STREQUAL "FREENECT")
+    set(_rgbdhand_pc libfreenect)
+    set(_rgbdhand_deb libfreenect-dev)
+  else()
+    set(_rgbdhand_pc libopenni2)
+    set(_rgbdhand_deb libopenni2-dev)
+  endif()
+  if(PkgConfig_FOUND AND NOT RGBDHAND_WITH_${_rgbdhand_dev} STREQUAL "OFF")
+    pkg_check_modules(RGBDHAND_${_rgbdhand_dev} QUIET ${_rgbdhand_pc})
+  endif()
+  if(RGBDHAND_${_rgbdhand_dev}_FOUND)
+    target_include_directories(rgbdhand_io SYSTEM PRIVATE ${RGBDHAND_${_rgbdhand_dev}_INCLUDE_DIRS})
+    target_link_libraries(rgbdhand_io PRIVATE ${RGBDHAND_${_rgbdhand_dev}_LINK_LIBRARIES})
+    target_compile_definitions(rgbdhand_io PRIVATE RGBDHAND_HAVE_${_rgbdhand_dev}=1)
+    message(STATUS "rgbdhand: ${_rgbdhand_pc} camera input: yes (${RGBDHAND_${_rgbdhand_dev}_VERSION})")
+  elseif(RGBDHAND_WITH_${_rgbdhand_dev} STREQUAL "ON")
+    message(FATAL_ERROR "RGBDHAND_WITH_${_rgbdhand_dev}=ON but pkg-config cannot find ${_rgbdhand_pc}: apt-get install ${_rgbdhand_deb}")
+  else()
+    message(STATUS "rgbdhand: ${_rgbdhand_pc} camera input: no (install ${_rgbdhand_deb})")
+  endif()
+endforeach()
+# run: YAML configuration (issue 8)
+find_package(yaml-cpp CONFIG REQUIRED)
+target_link_libraries(rgbdhand_io PRIVATE yaml-cpp)
 
 # ---- Command-line tool -----------------------------------------------------------------------
 if(RGBDHAND_BUILD_APPS)

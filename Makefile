@@ -11,7 +11,9 @@ DEMO    ?= $(BUILD)/demo
 
 # Debian 12 packages the build and the tests need (see ../shared/DEPENDENCIES.md for the traps).
 APT_PACKAGES := cmake g++ make pkg-config libopencv-dev libopencv-contrib-dev opencv-data \
-  libeigen3-dev libtbb-dev libcli11-dev nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev
+  libeigen3-dev libtbb-dev libcli11-dev nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev \
+  libyaml-cpp-dev \
+  libfreenect-dev libopenni2-dev librosbag-storage-dev libsensor-msgs-dev
 
 RGBDHAND := $(BUILD)/bin/rgbdhand
 
@@ -33,7 +35,8 @@ deps:
 
 configure: deps
 	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-	  -DRGBDHAND_BUILD_TESTS=ON -DRGBDHAND_BUILD_BENCHMARKS=ON -DRGBDHAND_WERROR=$(WERROR)
+	  -DRGBDHAND_BUILD_TESTS=ON -DRGBDHAND_BUILD_BENCHMARKS=ON -DRGBDHAND_WERROR=$(WERROR) \
+	  -DPython3_EXECUTABLE=/usr/bin/python3
 
 build: configure
 	cmake --build $(BUILD) -j$(JOBS)

@@ -16,7 +16,16 @@ add_executable(rgbdhand_bench
   pointing_bench.cpp
   # gestures: gesture_bench.cpp (issue 6)
   gesture_bench.cpp
+  # sources: frame_source_bench.cpp (issue 8)
+  frame_source_bench.cpp
+  # tracking: tracking_bench.cpp (issue 8)
+  tracking_bench.cpp
+  # run: pipeline_bench.cpp (issue 8)
+  pipeline_bench.cpp
 )
+# run: the batch benchmark drives TBB directly (issue 8)
+find_package(TBB CONFIG REQUIRED)
+target_link_libraries(rgbdhand_bench PRIVATE TBB::tbb)
 target_link_libraries(rgbdhand_bench PRIVATE rgbdhand rgbdhand_io benchmark::benchmark opencv_rgbd)
 target_include_directories(rgbdhand_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 set_target_properties(rgbdhand_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

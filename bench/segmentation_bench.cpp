@@ -49,6 +49,10 @@ void BM_SegmentFrame_OnePersonOneHand(benchmark::State& state) {
   static const std::vector<RgbdFrame> frames = BenchFrames(1, 1);
   Run(state, frames, static_cast<SegmentMethod>(state.range(0)));
 }
+void BM_SegmentFrame_OnePersonTwoHands(benchmark::State& state) {
+  static const std::vector<RgbdFrame> frames = BenchFrames(2, 1);
+  Run(state, frames, static_cast<SegmentMethod>(state.range(0)));
+}
 void BM_SegmentFrame_TwoPeopleTwoHands(benchmark::State& state) {
   static const std::vector<RgbdFrame> frames = BenchFrames(2, 2);
   Run(state, frames, static_cast<SegmentMethod>(state.range(0)));
@@ -60,6 +64,7 @@ void Methods(benchmark::internal::Benchmark* b) {
 }
 
 BENCHMARK(BM_SegmentFrame_OnePersonOneHand)->Apply(Methods);
+BENCHMARK(BM_SegmentFrame_OnePersonTwoHands)->Apply(Methods);
 BENCHMARK(BM_SegmentFrame_TwoPeopleTwoHands)->Apply(Methods);
 
 }  // namespace

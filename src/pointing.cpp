@@ -330,6 +330,7 @@ std::optional<Plane> FitDominantPlane(const cv::Mat& depth, double depth_unit_m,
     internal::RequireSize(exclude, depth.size(), "FitDominantPlane", "exclude", "depth");
   }
   std::vector<cv::Vec3d> pts;
+  pts.reserve(static_cast<size_t>((depth.rows / params.sample_step_px + 1) * (depth.cols / params.sample_step_px + 1)));
   for (int r = 0; r < depth.rows; r += params.sample_step_px) {
     const uint16_t* d = depth.ptr<uint16_t>(r);
     const uint8_t* x = exclude.empty() ? nullptr : exclude.ptr<uint8_t>(r);
@@ -340,6 +341,10 @@ std::optional<Plane> FitDominantPlane(const cv::Mat& depth, double depth_unit_m,
   if (pts.size() < 3) return std::nullopt;
   cv::RNG rng(params.seed);
   const int n = static_cast<int>(pts.size());
+  // Hypotheses are scored on an evenly spread subset (at most kScoreSample points: the inlier
+  // fraction is estimated to about +-2 %, plenty to rank planes), the winner on all points.
+  constexpr int kScoreSample = 1024;
+  const int stride = std::max(1, n / kScoreSample);
   Plane best;
   best.inliers = -1;
   for (int it = 0; it < params.iterations; ++it) {
@@ -352,26 +357,31 @@ std::optional<Plane> FitDominantPlane(const cv::Mat& depth, double depth_unit_m,
     const cv::Vec3d nn = normal / len;
     const double d = nn.dot(a);
     int inliers = 0;
-    for (const cv::Vec3d& p : pts) inliers += std::abs(nn.dot(p) - d) <= params.inlier_m;
+    for (int i = 0; i < n; i += stride) inliers += std::abs(nn.dot(pts[static_cast<size_t>(i)]) - d) <= params.inlier_m;
     if (inliers > best.inliers) best = {nn, d, inliers};
   }
-  if (best.inliers < std::max(3, n / 10)) return std::nullopt;
-  // Least-squares refinement on the inliers: the normal is the direction of least variance.
+  if (best.inliers < 0) return std::nullopt;
+  // Least-squares refinement on all inliers: the normal is the eigenvector of the smallest
+  // eigenvalue of their covariance.
   cv::Vec3d mean(0, 0, 0);
-  std::vector<cv::Vec3d> in;
+  int count = 0;
   for (const cv::Vec3d& p : pts) {
     if (std::abs(best.normal.dot(p) - best.d) <= params.inlier_m) {
-      in.push_back(p);
       mean += p;
+      ++count;
     }
   }
-  mean /= static_cast<double>(in.size());
-  cv::Mat centred(static_cast<int>(in.size()), 3, CV_64F);
-  for (int i = 0; i < centred.rows; ++i) {
-    for (int j = 0; j < 3; ++j) centred.at<double>(i, j) = in[static_cast<size_t>(i)][j] - mean[j];
+  if (count < std::max(3, n / 10)) return std::nullopt;
+  mean /= static_cast<double>(count);
+  cv::Matx33d cov = cv::Matx33d::zeros();
+  for (const cv::Vec3d& p : pts) {
+    if (std::abs(best.normal.dot(p) - best.d) > params.inlier_m) continue;
+    const cv::Vec3d q = p - mean;
+    cov += q * q.t();
   }
-  cv::SVD svd(centred, cv::SVD::MODIFY_A);
-  cv::Vec3d normal(svd.vt.at<double>(2, 0), svd.vt.at<double>(2, 1), svd.vt.at<double>(2, 2));
+  cv::Mat eigenvalues, eigenvectors;
+  cv::eigen(cv::Mat(cov), eigenvalues, eigenvectors);  // descending eigenvalues
+  cv::Vec3d normal(eigenvectors.at<double>(2, 0), eigenvectors.at<double>(2, 1), eigenvectors.at<double>(2, 2));
   normal = Unit(normal);
   if (normal.dot(best.normal) < 0) normal = -normal;
   Plane out{normal, normal.dot(mean), 0};

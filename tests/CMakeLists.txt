@@ -30,6 +30,12 @@ add_executable(rgbdhand_tests
   # gestures: gesture_*_test.cpp (issue 6)
   gesture_test.cpp
   gesture_classifier_test.cpp
+  # sources: frame_source_test.cpp (issue 8)
+  frame_source_test.cpp
+  # tracking: tracking_test.cpp (issue 8)
+  tracking_test.cpp
+  # run: pipeline_test.cpp (issue 8)
+  pipeline_test.cpp
 )
 target_link_libraries(rgbdhand_tests PRIVATE rgbdhand rgbdhand_io GTest::gtest_main GTest::gmock opencv_imgcodecs opencv_calib3d nlohmann_json::nlohmann_json)
 target_include_directories(rgbdhand_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -305,7 +305,7 @@ TEST(HandJson, WritesFieldsAndNullsForRelativeDepth) {
   h.contour = {{3, 4}, {7, 4}, {7, 9}};
   const std::string j = HandToJson(h, {.contour = true});
   EXPECT_NE(j.find("\"id\":2"), std::string::npos) << j;
-  EXPECT_NE(j.find("\"bbox\":[3,4,5,6]"), std::string::npos) << j;
+  EXPECT_NE(j.find("\"bbox_px\":[3,4,5,6]"), std::string::npos) << j;
   EXPECT_NE(j.find("\"palm_center_m\":null"), std::string::npos) << j;
   EXPECT_NE(j.find("\"contour\":[[3,4],[7,4],[7,9]]"), std::string::npos) << j;
   EXPECT_EQ(j.find("gesture"), std::string::npos) << j;

@@ -22,9 +22,14 @@ add_executable(rgbdhand_cli
   cmd_pointing.cpp
   # gestures: cmd_gesture.cpp and friends (issue 6)
   cmd_gesture.cpp
+  # run: cmd_run.cpp (issue 8)
+  cmd_run.cpp
 )
 set_target_properties(rgbdhand_cli PROPERTIES OUTPUT_NAME rgbdhand RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 target_link_libraries(rgbdhand_cli PRIVATE rgbdhand rgbdhand_io CLI11::CLI11 nlohmann_json::nlohmann_json)
+# run: TBB across frames, cv::VideoWriter (issue 8)
+find_package(TBB CONFIG REQUIRED)
+target_link_libraries(rgbdhand_cli PRIVATE TBB::tbb opencv_videoio opencv_imgcodecs)
 target_compile_definitions(rgbdhand_cli PRIVATE RGBDHAND_VERSION="${PROJECT_VERSION}")
 rgbdhand_warnings(rgbdhand_cli)
 install(TARGETS rgbdhand_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -69,5 +69,6 @@ void AddSkinCommands(CLI::App& app, const GlobalOptions& g);  // skin, train ski
 void AddSegmentCommands(CLI::App& app, const GlobalOptions& g);  // segment, eval segment (issue 5)
 void AddGestureCommands(CLI::App& app, const GlobalOptions& g);  // curve, train/eval gestures (issue 6)
 void AddPointingCommands(CLI::App& app, const GlobalOptions& g);  // eval pointing (issue 7)
+void AddRunCommands(CLI::App& app, const GlobalOptions& g);  // run, eval tracking (issue 8)
 
 }  // namespace rgbdhand::cli

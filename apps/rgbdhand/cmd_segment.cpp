@@ -315,7 +315,7 @@ void RunSegment(const SegmentCmd& o, const GlobalOptions& g) {
     jsonl.pop_back();  // the closing brace: add the frame's name
     nlohmann::json people = nlohmann::json::array();
     for (const Person& p : r.people)
-      people.push_back({{"id", p.id}, {"bbox", {p.bbox_px.x, p.bbox_px.y, p.bbox_px.width, p.bbox_px.height}},
+      people.push_back({{"id", p.id}, {"bbox_px", {p.bbox_px.x, p.bbox_px.y, p.bbox_px.width, p.bbox_px.height}},
                         {"area_px", p.area_px}, {"depth_units", p.depth_units}, {"full_size", p.full_size}});
     jsonl += ",\"name\":" + nlohmann::json(src.Name(i)).dump() + ",\"people\":" + people.dump() + "}\n";
     if (!o.no_overlays || in_sheet[size_t(i)]) {

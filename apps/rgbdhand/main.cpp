@@ -33,6 +33,7 @@ int main(int argc, char** argv) {
   AddSegmentCommands(app, g);
   AddGestureCommands(app, g);
   AddPointingCommands(app, g);
+  AddRunCommands(app, g);  // run, eval tracking (issue 8)
 
   try {
     app.parse(argc, argv);

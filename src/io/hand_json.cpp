@@ -4,12 +4,9 @@
 
 #include <cmath>
 
-#include <nlohmann/json.hpp>
+#include "io/hand_json_internal.h"
 
-namespace rgbdhand {
-namespace {
-
-using Json = nlohmann::ordered_json;
+namespace rgbdhand::internal {
 
 Json Num(double v, int decimals) {
   if (!std::isfinite(v)) return Json(nullptr);
@@ -24,7 +21,7 @@ Json HandObject(const HandObservation& h, const HandJsonOptions& o) {
   Json j;
   j["id"] = h.id;
   j["person_id"] = h.person_id;
-  j["bbox"] = Json::array({h.bbox_px.x, h.bbox_px.y, h.bbox_px.width, h.bbox_px.height});
+  j["bbox_px"] = Json::array({h.bbox_px.x, h.bbox_px.y, h.bbox_px.width, h.bbox_px.height});
   j["palm_center_px"] = Pt(h.palm_center_px, px);
   j["palm_center_m"] = h.metric ? Pt3(h.palm_center_m, m) : Json(nullptr);
   j["palm_radius_px"] = Num(h.palm_radius_px, px);
@@ -58,7 +55,12 @@ Json HandObject(const HandObservation& h, const HandJsonOptions& o) {
   return j;
 }
 
-}  // namespace
+}  // namespace rgbdhand::internal
+
+namespace rgbdhand {
+
+using internal::HandObject;
+using internal::Json;
 
 std::string HandToJson(const HandObservation& hand, const HandJsonOptions& options) {
   return HandObject(hand, options).dump();

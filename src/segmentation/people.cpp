@@ -26,40 +26,59 @@ struct Part {
 };
 
 // Marks points of near-horizontal planes as unavailable (avail = 0). Metric depth only.
+// The sampled points are kept as three float arrays (structure of arrays), and a hypothesis stops
+// counting as soon as it can no longer beat the best one (the result is the same as a full count).
 void RemovePlanes(const cv::Mat& depth, const DepthScale& s, const PlaneRemovalParams& p, cv::Mat& avail) {
-  std::vector<cv::Point3f> pts;
-  pts.reserve(size_t(depth.rows / p.sample_step_px + 1) * size_t(depth.cols / p.sample_step_px + 1));
+  std::vector<float> xs, ys, zs;
+  const size_t cap = size_t(depth.rows / p.sample_step_px + 1) * size_t(depth.cols / p.sample_step_px + 1);
+  xs.reserve(cap);
+  ys.reserve(cap);
+  zs.reserve(cap);
   for (int r = 0; r < depth.rows; r += p.sample_step_px) {
     const uint16_t* d = depth.ptr<uint16_t>(r);
     const uint8_t* a = avail.ptr<uint8_t>(r);
     for (int c = 0; c < depth.cols; c += p.sample_step_px) {
       if (!a[c]) continue;
       const double z = d[c] * s.unit_m;
-      pts.emplace_back(float(z * (c - s.k.cx) / s.k.fx), float(z * (r - s.k.cy) / s.k.fy), float(z));
+      xs.push_back(float(z * (c - s.k.cx) / s.k.fx));
+      ys.push_back(float(z * (r - s.k.cy) / s.k.fy));
+      zs.push_back(float(z));
     }
   }
-  if (pts.size() < 50) return;
+  if (xs.size() < 50) return;
   const double min_ny = std::cos(p.max_tilt_deg * CV_PI / 180.0);
-  const size_t needed = size_t(std::ceil(p.min_inlier_fraction * double(pts.size())));
+  const size_t needed = size_t(std::ceil(p.min_inlier_fraction * double(xs.size())));
   cv::RNG rng(0x5E6D);  // fixed seed: deterministic
   std::vector<cv::Vec4d> planes;
-  for (int plane = 0; plane < p.max_planes && pts.size() >= 3; ++plane) {
+  constexpr size_t kChunk = 512;
+  for (int plane = 0; plane < p.max_planes && xs.size() >= 3; ++plane) {
     cv::Vec4d best;
     size_t best_count = 0;
-    const int n = int(pts.size());
+    const size_t np = xs.size();
+    const int n = int(np);
+    const float* X = xs.data();
+    const float* Y = ys.data();
+    const float* Z = zs.data();
     for (int it = 0; it < p.iterations; ++it) {
-      const cv::Point3f& a = pts[rng.uniform(0, n)];
-      const cv::Point3f& b = pts[rng.uniform(0, n)];
-      const cv::Point3f& c = pts[rng.uniform(0, n)];
+      const int ia = rng.uniform(0, n), ib = rng.uniform(0, n), ic = rng.uniform(0, n);
+      const cv::Point3f a(X[ia], Y[ia], Z[ia]), b(X[ib], Y[ib], Z[ib]), c(X[ic], Y[ic], Z[ic]);
       cv::Vec3d nv = cv::Vec3d(b.x - a.x, b.y - a.y, b.z - a.z).cross(cv::Vec3d(c.x - a.x, c.y - a.y, c.z - a.z));
       const double len = cv::norm(nv);
       if (len < 1e-9) continue;
       nv /= len;
       if (std::abs(nv[1]) < min_ny) continue;
       const double off = -(nv[0] * a.x + nv[1] * a.y + nv[2] * a.z);
+      // Inliers counted in float (vectorised; the points are floats already).
+      const float n0 = float(nv[0]), n1 = float(nv[1]), n2 = float(nv[2]), fo = float(off), tol = float(p.inlier_m);
       size_t count = 0;
-      for (const auto& q : pts)
-        if (std::abs(nv[0] * q.x + nv[1] * q.y + nv[2] * q.z + off) < p.inlier_m) ++count;
+      for (size_t i0 = 0; i0 < np; i0 += kChunk) {
+        // Cannot beat the best any more: stop (a hypothesis only wins with more inliers).
+        if (count + (np - i0) <= best_count) break;
+        const size_t i1 = std::min(np, i0 + kChunk);
+        int k = 0;
+        for (size_t i = i0; i < i1; ++i) k += std::fabs(n0 * X[i] + n1 * Y[i] + n2 * Z[i] + fo) < tol ? 1 : 0;
+        count += size_t(k);
+      }
       if (count > best_count) {
         best_count = count;
         best = {nv[0], nv[1], nv[2], off};
@@ -67,26 +86,32 @@ void RemovePlanes(const cv::Mat& depth, const DepthScale& s, const PlaneRemovalP
     }
     if (best_count < needed || best_count == 0) break;
     planes.push_back(best);
-    pts.erase(std::remove_if(pts.begin(), pts.end(),
-                             [&](const cv::Point3f& q) {
-                               return std::abs(best[0] * q.x + best[1] * q.y + best[2] * q.z + best[3]) < p.inlier_m;
-                             }),
-              pts.end());
+    size_t w = 0;
+    for (size_t i = 0; i < np; ++i) {
+      if (std::abs(best[0] * X[i] + best[1] * Y[i] + best[2] * Z[i] + best[3]) < p.inlier_m) continue;
+      xs[w] = xs[i];
+      ys[w] = ys[i];
+      zs[w] = zs[i];
+      ++w;
+    }
+    xs.resize(w);
+    ys.resize(w);
+    zs.resize(w);
   }
   if (planes.empty()) return;
+  // Every available pixel: distance = z * (a * xn + b * yn + c) + d, xn per column, yn per row.
+  std::vector<double> xn(size_t(depth.cols));
+  for (int c = 0; c < depth.cols; ++c) xn[size_t(c)] = (c - s.k.cx) / s.k.fx;
   for (int r = 0; r < depth.rows; ++r) {
     const uint16_t* d = depth.ptr<uint16_t>(r);
     uint8_t* a = avail.ptr<uint8_t>(r);
     const double yn = (r - s.k.cy) / s.k.fy;
-    for (int c = 0; c < depth.cols; ++c) {
-      if (!a[c]) continue;
-      const double z = d[c] * s.unit_m;
-      const double x = z * (c - s.k.cx) / s.k.fx, y = z * yn;
-      for (const auto& pl : planes) {
-        if (std::abs(pl[0] * x + pl[1] * y + pl[2] * z + pl[3]) < p.inlier_m) {
-          a[c] = 0;
-          break;
-        }
+    for (const auto& pl : planes) {
+      const double row_term = pl[1] * yn + pl[2];
+      for (int c = 0; c < depth.cols; ++c) {
+        if (!a[c]) continue;
+        const double z = d[c] * s.unit_m;
+        if (std::abs(z * (pl[0] * xn[size_t(c)] + row_term) + pl[3]) < p.inlier_m) a[c] = 0;
       }
     }
   }
@@ -139,12 +164,26 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
   const double bw = s.metric ? pp.bin_width_m / s.unit_m : pp.bin_width_units;
   const int nbins = int((hi_units - lo_units) / bw) + 1;
   std::vector<double> hist(size_t(nbins), 0.0);
+  // Per depth value: its histogram bin, and its layer bin (lo + b * bw <= d < lo + (b + 1) * bw,
+  // the same comparisons the layer test of a peak makes), so no pixel divides.
+  const int max_d = int(std::min(65535.0, std::floor(hi_units)));
+  std::vector<int> hist_bin(size_t(max_d) + 1, 0), layer_bin(size_t(max_d) + 1, -2);
+  for (int d = 0; d <= max_d; ++d) {
+    if (d < lo_units) continue;
+    hist_bin[size_t(d)] = std::min(nbins - 1, int((d - lo_units) / bw));
+    int b = int((d - lo_units) / bw);
+    while (b > 0 && lo_units + b * bw > d) --b;
+    while (lo_units + (b + 1) * bw <= d) ++b;
+    layer_bin[size_t(d)] = b;
+  }
+  std::vector<int> bins_count(size_t(nbins), 0);
   for (int r = 0; r < depth.rows; ++r) {
     const uint16_t* d = depth.ptr<uint16_t>(r);
     const uint8_t* a = avail.ptr<uint8_t>(r);
     for (int c = 0; c < depth.cols; ++c)
-      if (a[c]) hist[size_t(std::min(nbins - 1, int((d[c] - lo_units) / bw)))] += 1;
+      if (a[c]) ++bins_count[size_t(hist_bin[d[c]])];
   }
+  for (int i = 0; i < nbins; ++i) hist[size_t(i)] = bins_count[size_t(i)];
   std::vector<double> smooth(hist.size(), 0.0);
   for (int i = 0; i < nbins; ++i) {
     double sum = 0;
@@ -173,6 +212,44 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
   const int cell = pp.density_cell_px;
   const int gr = (depth.rows + cell - 1) / cell, gc = (depth.cols + cell - 1) / cell;
   std::vector<int> density(size_t(gr) * size_t(gc));
+  // Pixels per (layer bin, density cell) of what is not grown yet: a peak's density map is the sum
+  // of three bins' rows, and a grown part's pixels are taken off (instead of a full-frame pass per
+  // peak). Layer bins -1..nbins are stored at +1; used when the table stays small.
+  const int nlb = nbins + 2;
+  const size_t ncell = size_t(gr) * size_t(gc);
+  const bool cell_table = size_t(nlb) * ncell <= (size_t(1) << 22);
+  std::vector<int> cell_hist;
+  auto cell_of = [&](int r, int c) { return size_t(r / cell) * size_t(gc) + size_t(c / cell); };
+  auto layer_index = [&](uint16_t d) -> int {
+    if (d > max_d) return -1;
+    const int b = layer_bin[d];
+    return b < -1 || b > nbins ? -1 : b + 1;
+  };
+  if (cell_table) {
+    cell_hist.assign(size_t(nlb) * ncell, 0);
+    for (int r = 0; r < depth.rows; ++r) {
+      const uint16_t* d = depth.ptr<uint16_t>(r);
+      const uint8_t* m = inner.ptr<uint8_t>(r);
+      for (int c = 0; c < depth.cols; ++c) {
+        if (m[c]) continue;
+        const int li = layer_index(d[c]);
+        if (li >= 0) ++cell_hist[size_t(li) * ncell + cell_of(r, c)];
+      }
+    }
+  }
+  // Takes a just-grown part (flood label `label` within `box`) off the cell table.
+  auto take_off = [&](int label, const cv::Rect& box) {
+    if (!cell_table) return;
+    for (int r = box.y; r < box.br().y; ++r) {
+      const uint16_t* d = depth.ptr<uint16_t>(r);
+      const uint8_t* m = inner.ptr<uint8_t>(r);
+      for (int c = box.x; c < box.br().x; ++c) {
+        if (m[c] != label) continue;
+        const int li = layer_index(d[c]);
+        if (li >= 0) --cell_hist[size_t(li) * ncell + cell_of(r, c)];
+      }
+    }
+  };
   std::vector<Part> parts;
   int next_label = 2;
   // A peak's layer may hold several objects at one depth (two people side by side): after each
@@ -189,12 +266,19 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
     last_peak = peak;
     const double dlo = lo_units + (peak - 1) * bw, dhi = lo_units + (peak + 2) * bw;
     std::fill(density.begin(), density.end(), 0);
-    for (int r = 0; r < depth.rows; ++r) {
-      const uint16_t* d = depth.ptr<uint16_t>(r);
-      const uint8_t* m = inner.ptr<uint8_t>(r);
-      int* drow = density.data() + size_t(r / cell) * size_t(gc);
-      for (int c = 0; c < depth.cols; ++c)
-        if (!m[c] && d[c] >= dlo && d[c] < dhi) ++drow[c / cell];
+    if (cell_table) {
+      for (int b = peak - 1; b <= peak + 1; ++b) {
+        const int* row = cell_hist.data() + size_t(b + 1) * ncell;
+        for (size_t i = 0; i < ncell; ++i) density[i] += row[i];
+      }
+    } else {
+      for (int r = 0; r < depth.rows; ++r) {
+        const uint16_t* d = depth.ptr<uint16_t>(r);
+        const uint8_t* m = inner.ptr<uint8_t>(r);
+        int* drow = density.data() + size_t(r / cell) * size_t(gc);
+        for (int c = 0; c < depth.cols; ++c)
+          if (!m[c] && d[c] >= dlo && d[c] < dhi) ++drow[c / cell];
+      }
     }
     const auto best = std::max_element(density.begin(), density.end());
     const int64_t left = std::accumulate(density.begin(), density.end(), int64_t(0));
@@ -223,6 +307,7 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
     const int label = next_label;
     const int area = cv::floodFill(depth_f, flood, seed, cv::Scalar(0), &box, cv::Scalar(step), cv::Scalar(step),
                                    4 | cv::FLOODFILL_MASK_ONLY | (label << 8));
+    take_off(label, box);
     if (area < pp.min_part_px) {
       // Too small to matter: keep it blocked but do not report it.
       ++next_label;
@@ -281,25 +366,37 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
   }
 
   // Part statistics and the person-size test.
-  std::vector<uint16_t> ds;
+  // Depth percentiles by counting (the same order statistics nth_element would give).
+  std::vector<int> depth_count(65536, 0);
   const double img_area = double(depth.rows) * depth.cols;
   for (Part& part : parts) {
-    ds.clear();
+    size_t count = 0;
+    int dmin = 65535, dmax = 0;
     for (int r = part.bbox.y; r < part.bbox.br().y; ++r) {
       const uint8_t* m = inner.ptr<uint8_t>(r);
       const uint16_t* d = depth.ptr<uint16_t>(r);
-      for (int c = part.bbox.x; c < part.bbox.br().x; ++c)
-        if (m[c] == part.label) ds.push_back(d[c]);
+      for (int c = part.bbox.x; c < part.bbox.br().x; ++c) {
+        if (m[c] != part.label) continue;
+        ++depth_count[d[c]];
+        ++count;
+        dmin = std::min(dmin, int(d[c]));
+        dmax = std::max(dmax, int(d[c]));
+      }
     }
-    if (ds.empty()) continue;
+    if (count == 0) continue;
     auto pct = [&](double q) {
-      auto it = ds.begin() + std::ptrdiff_t(std::min(ds.size() - 1, size_t(q * double(ds.size()))));
-      std::nth_element(ds.begin(), it, ds.end());
-      return double(*it);
+      const size_t k = std::min(count - 1, size_t(q * double(count)));  // 0-based rank
+      size_t seen = 0;
+      for (int v = dmin; v <= dmax; ++v) {
+        seen += size_t(depth_count[size_t(v)]);
+        if (seen > k) return double(v);
+      }
+      return double(dmax);
     };
     part.p05 = pct(0.05);
     part.p50 = pct(0.5);
     part.p95 = pct(0.95);
+    std::fill(depth_count.begin() + dmin, depth_count.begin() + dmax + 1, 0);
     if (s.metric) {
       const double z = part.p50 * s.unit_m;
       const double mpp = z / s.k.fx;  // metres per pixel at the median depth
