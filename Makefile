@@ -46,7 +46,8 @@ test: build
 
 demo: build
 	@mkdir -p $(DEMO)
-	$(RGBDHAND) synth --out $(DEMO)/scene --frames 30 --seed 1 --hands 2 --motion path --color-size 960x540 --overwrite
+	$(RGBDHAND) synth --out $(DEMO)/scene --frames 60 --seed 1 --hands 2 --motion path --color-size 960x540 --overwrite
+	$(RGBDHAND) run $(DEMO)/scene --out $(DEMO)/run --overlays --video $(DEMO)/run/overlay.avi --overwrite
 	$(RGBDHAND) info $(DEMO)/scene
 	$(RGBDHAND) view $(DEMO)/scene --frame 10 --out $(DEMO)/frame10.png
 	$(RGBDHAND) cloud $(DEMO)/scene --frame 0 --out $(DEMO)/frame0.ply
@@ -56,6 +57,9 @@ demo: build
 	$(RGBDHAND) eval segment $(DEMO)/scene --method sphere
 	@echo
 	@echo "Demo results in $(DEMO)/:"
+	@echo "  run/         the main job (rgbdhand run): frames.jsonl (one JSON line per frame: people, tracked hands,"
+	@echo "               fingertips, gestures, pointing rays, events, timings), overlays/*.png, overlay.avi,"
+	@echo "               summary.json, report.txt, config.yml (schema and options: docs/run.md)"
 	@echo "  scene/       synthetic RGB-D recording with ground truth (TUM layout + calibration.yml + groundtruth.jsonl)"
 	@echo "  frame10.png  frame 10 as a picture: colour, depth in metres, colour registered to depth"
 	@echo "  frame0.ply   frame 0 as a coloured point cloud in metres"

@@ -6,32 +6,39 @@
 //   BM_PipelineBatch/<threads> a 40-frame batch through the TBB pipeline `run` uses (Analyze in
 //                              parallel, Track in order), frames/s for 1 and 2 threads
 //   BM_PipelineStage/<stage>   the pipeline with every later stage switched off (where the time goes)
+//   BM_DecodeRecordingFrame    reading one frame from PNG files (not part of the pipeline figures)
 
 #include <tbb/global_control.h>
 #include <tbb/parallel_pipeline.h>
 
 #include <benchmark/benchmark.h>
 
+#include <filesystem>
+
 #include "rgbdhand/pipeline.h"
+#include "rgbdhand/recording.h"
 #include "rgbdhand/synth.h"
 
 namespace rgbdhand {
 namespace {
 
-/// 40 frames per scene: 0 = one person two hands, 1 = one person two hands pointing, 2 = two people
-/// with two hands each.
+/// 40 frames per scene, 10 from each of 4 sequences (seeds), since the cost depends on the scene (a
+/// hand before the body costs more than one against the room): 0 = one person two hands, 1 = one
+/// person two hands pointing, 2 = two people with two hands each.
 const std::vector<RgbdFrame>& Frames(int scene) {
   static std::vector<RgbdFrame> cache[3];
   if (cache[scene].empty()) {
     SynthParams p;
-    p.frames = 40;
+    p.frames = 100;
     p.hands_per_person = 2;
     p.people = scene == 2 ? 2 : 1;
     p.person_min_depth_m = 1.2;
     p.person_max_depth_m = 2.5;
     if (scene == 1) p.gestures = {Gesture::kPoint};
-    const SynthSequence seq(p, PresetCalibration(CameraPreset::kKinectV2), 21 + scene);
-    for (int i = 0; i < seq.size(); ++i) cache[scene].push_back(seq.Render(i).frame);
+    for (uint64_t seed = 21; seed < 25; ++seed) {
+      const SynthSequence seq(p, PresetCalibration(CameraPreset::kKinectV2), seed + 10 * uint64_t(scene));
+      for (int i = 0; i < seq.size(); i += 10) cache[scene].push_back(seq.Render(i).frame);
+    }
   }
   return cache[scene];
 }
@@ -108,6 +115,28 @@ void BM_PipelineStage(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
 }
 BENCHMARK(BM_PipelineStage)->DenseRange(0, 4)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+/// File decoding, measured apart from the pipeline: one frame of a recording in the project's format
+/// (16-bit depth PNG 512x424 + colour PNG 1920x1080).
+void BM_DecodeRecordingFrame(benchmark::State& state) {
+  const std::vector<RgbdFrame>& frames = Frames(0);
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / "rgbdhand_bench_decode";
+  std::filesystem::remove_all(dir);
+  {
+    RecordingWriter w(dir, frames[0].calibration);
+    for (int i = 0; i < 8; ++i) w.Write(frames[static_cast<size_t>(i)]);
+    w.Close();
+  }
+  const RecordingReader reader = RecordingReader::Open(dir);
+  int i = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(reader.Read(i).depth.data);
+    i = (i + 1) % reader.size();
+  }
+  state.SetItemsProcessed(state.iterations());
+  std::filesystem::remove_all(dir);
+}
+BENCHMARK(BM_DecodeRecordingFrame)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace rgbdhand

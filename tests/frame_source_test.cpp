@@ -16,6 +16,7 @@
 #include "rgbdhand/kinect.h"
 #include "rgbdhand/rosbag_writer.h"
 #include "support/synthetic.h"
+#include "support/error_of.h"
 #include "support/temp_dir.h"
 
 namespace rgbdhand {
@@ -24,17 +25,7 @@ namespace {
 using ::testing::HasSubstr;
 namespace fs = std::filesystem;
 
-template <typename E>
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const E& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    return std::string("(other exception) ") + e.what();
-  }
-  return "(no error)";
-}
+using test::ErrorOf;
 
 std::vector<RgbdFrame> BoxFrames(const RgbdCalibration& c, int n, int64_t color_offset_us = 0) {
   std::vector<RgbdFrame> frames;

@@ -10,6 +10,7 @@
 #include "rgbdhand/error.h"
 #include "rgbdhand/image_io.h"
 #include "support/synthetic.h"
+#include "support/error_of.h"
 #include "support/temp_dir.h"
 
 namespace rgbdhand {
@@ -18,17 +19,7 @@ namespace {
 using ::testing::HasSubstr;
 namespace fs = std::filesystem;
 
-template <typename E>
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const E& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    return std::string("(other exception) ") + e.what();
-  }
-  return "(no error)";
-}
+using test::ErrorOf;
 
 TEST(Recording, WriteReadRoundTripIsExact) {
   test::TempDir dir;

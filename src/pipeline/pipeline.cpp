@@ -48,25 +48,23 @@ std::vector<std::string> SplitList(const std::string& list) {
   return out;
 }
 
+/// Throws InvalidArgument naming the frame when `image` is not `type` at the camera's size.
+void CheckImage(const std::string& where, const char* what, const cv::Mat& image, int type, const char* type_name,
+                const CameraIntrinsics& camera) {
+  if (image.type() != type) throw InvalidArgument(where + ": " + what + " must be " + type_name);
+  if (image.size() != camera.size()) {
+    std::ostringstream os;
+    os << where << ": " << what << " is " << image.cols << "x" << image.rows << " but the calibration says "
+       << camera.width << "x" << camera.height;
+    throw InvalidArgument(os.str());
+  }
+}
+
 void CheckFrame(const RgbdFrame& frame) {
   const std::string where = "frame " + std::to_string(frame.index);
   if (frame.depth.empty()) throw InvalidArgument(where + ": no depth image");
-  if (frame.depth.type() != CV_16UC1) throw InvalidArgument(where + ": depth must be CV_16UC1 (16-bit)");
-  if (frame.depth.size() != frame.calibration.depth.size()) {
-    std::ostringstream os;
-    os << where << ": depth is " << frame.depth.cols << "x" << frame.depth.rows << " but the calibration says "
-       << frame.calibration.depth.width << "x" << frame.calibration.depth.height;
-    throw InvalidArgument(os.str());
-  }
-  if (frame.has_color()) {
-    if (frame.color.type() != CV_8UC3) throw InvalidArgument(where + ": colour must be CV_8UC3 (8-bit BGR)");
-    if (frame.color.size() != frame.calibration.color.size()) {
-      std::ostringstream os;
-      os << where << ": colour is " << frame.color.cols << "x" << frame.color.rows << " but the calibration says "
-         << frame.calibration.color.width << "x" << frame.calibration.color.height;
-      throw InvalidArgument(os.str());
-    }
-  }
+  CheckImage(where, "depth", frame.depth, CV_16UC1, "CV_16UC1 (16-bit)", frame.calibration.depth);
+  if (frame.has_color()) CheckImage(where, "colour", frame.color, CV_8UC3, "CV_8UC3 (8-bit BGR)", frame.calibration.color);
 }
 
 }  // namespace
