@@ -641,7 +641,10 @@ void AddRunCommands(CLI::App& app, const GlobalOptions& g) {
       "an OpenNI2 recording (.oni), or a live camera (--camera kinect1|openni2).\n"
       "Configuration: rgbdhand run --print-config > my.yml; edit; rgbdhand run IN --out OUT --config my.yml.\n"
       "Single keys: --set segmentation.sphere.radius_m=0.12 (repeatable).\n"
-      "Example: rgbdhand run build/demo/scene --out build/demo/run --overlays --video build/demo/run/overlay.avi");
+      "Example: rgbdhand run build/demo/scene --out build/demo/run --overlays --video build/demo/run/overlay.avi\n" +
+      std::string("This build reads: recordings, ROS bags ") + (BagSupportAvailable() ? "yes" : "no") +
+      ", Kinect v1 " + (CameraSupportAvailable(CameraKind::kKinect1) ? "yes" : "no") + ", OpenNI2 " +
+      (CameraSupportAvailable(CameraKind::kOpenNI2) ? "yes" : "no") + " (docs/inputs.md).");
   cmd->add_option("INPUT", o->input, "Recording folder, depth image, .bag or .oni file (or use --camera / --synth-frames)");
   cmd->add_option("--synth-frames", o->synth_frames,
                   "Instead of INPUT: a synthetic Kinect v2 scene of N frames rendered on the fly (soak runs, demos)")
