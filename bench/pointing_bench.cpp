@@ -7,6 +7,7 @@
 #include "rgbdhand/hand_shape.h"
 #include "rgbdhand/pointing.h"
 #include "rgbdhand/synth.h"
+#include "support/synthetic.h"
 
 namespace rgbdhand {
 namespace {
@@ -26,10 +27,7 @@ const PointingScene& Scene() {
     for (int i = 0; i < seq.size(); i += 4) {
       SynthFrame f = seq.Render(i);
       for (const HandGroundTruth& h : f.ground_truth.hands) {
-        const cv::Mat gt = f.hand_mask == h.id;
-        const cv::Rect box = cv::boundingRect(gt);
-        if (box.area() == 0) continue;
-        auto hand = DescribeHand(gt(box), box, {f.frame.depth, f.frame.depth_unit_m, f.frame.calibration.depth});
+        const auto hand = test::DescribeTruthHand(f, h.id);
         if (!hand) continue;
         s.hands.push_back(*hand);
         s.frames.push_back(f.frame);

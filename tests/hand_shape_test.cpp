@@ -252,8 +252,7 @@ TEST(HandShape, GroundTruthHandMasksOfSyntheticScenesStayWholeAndPointToTheFinge
     const SynthFrame f = seq.Render(i);
     for (const HandGroundTruth& h : f.ground_truth.hands) {
       const cv::Mat gt = f.hand_mask == h.id;
-      const cv::Rect box = cv::boundingRect(gt);
-      const auto hand = DescribeHand(gt(box), box, {f.frame.depth, f.frame.depth_unit_m, f.frame.calibration.depth});
+      const auto hand = test::DescribeTruthHand(f, h.id);
       ASSERT_TRUE(hand.has_value());
       ++hands;
       const cv::Mat got = PaintHandLabels({[&] { HandObservation o = *hand; o.id = 1; return o; }()}, gt.size()) > 0;

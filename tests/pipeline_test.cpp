@@ -372,7 +372,9 @@ TEST_F(RunCli, WritesJsonLinesOverlaysVideoAndReport) {
   EXPECT_GE(hands, 18);
   EXPECT_TRUE(std::filesystem::exists(out / "overlays" / "000011.png"));
   EXPECT_GT(std::filesystem::file_size(out / "overlay.avi"), 1000u);
-  EXPECT_FALSE(std::filesystem::exists(out / "frames.part.jsonl"));
+  for (const auto& e : std::filesystem::directory_iterator(out)) {
+    EXPECT_EQ(e.path().filename().string().find(".partial-"), std::string::npos) << "temporary file left: " << e.path();
+  }
   const Json summary = Json::parse(ReadAll(out / "summary.json"));
   EXPECT_EQ(summary["frames"], 12);
   EXPECT_TRUE(summary["fault"].is_null());

@@ -156,9 +156,7 @@ TEST(Pointing, FingerLineOnSyntheticPointingHands) {
     const SynthFrame f = seq.Render(i);
     for (const HandGroundTruth& h : f.ground_truth.hands) {
       if (!h.pointing_ray || h.in_transition) continue;
-      const cv::Mat gt = f.hand_mask == h.id;
-      const cv::Rect box = cv::boundingRect(gt);
-      const auto hand = DescribeHand(gt(box), box, {f.frame.depth, f.frame.depth_unit_m, f.frame.calibration.depth});
+      const auto hand = test::DescribeTruthHand(f, h.id);
       ASSERT_TRUE(hand.has_value());
       const PointingEstimate e = EstimatePointing(*hand, f.frame.depth, f.frame.depth_unit_m, f.frame.calibration.depth);
       ASSERT_TRUE(e.found) << "frame " << i;

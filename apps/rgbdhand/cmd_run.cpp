@@ -214,32 +214,6 @@ struct Totals {
   }
 };
 
-/// An output file written under a temporary name and moved into place by Commit() (also after a
-/// fault of the input, so the frames before it are kept); removed when never committed.
-class PendingFile {
- public:
-  /// The temporary name keeps the extension (video backends choose the container by it).
-  explicit PendingFile(fs::path path)
-      : path_(std::move(path)),
-        tmp_(path_.parent_path() / (path_.stem().string() + ".part" + path_.extension().string())) {}
-  ~PendingFile() {
-    if (!committed_) {
-      std::error_code ec;
-      fs::remove(tmp_, ec);
-    }
-  }
-  const fs::path& tmp() const { return tmp_; }
-  const fs::path& path() const { return path_; }
-  void Commit() {
-    fs::rename(tmp_, path_);
-    committed_ = true;
-  }
-
- private:
-  fs::path path_, tmp_;
-  bool committed_ = false;
-};
-
 struct Item {
   int index = -1;                 // position in the source
   std::optional<RgbdFrame> frame;
@@ -296,7 +270,7 @@ void RunMain(const RunOptions& o, const GlobalOptions& g) {
     if (ec) throw IoError("cannot create the output folder " + out_dir.string() + ": " + ec.message());
     if (o.overlays) fs::create_directories(out_dir / "overlays", ec);
   }
-  std::optional<PendingFile> jsonl_file;
+  std::optional<AtomicFile> jsonl_file;
   std::ofstream jsonl_stream;
   if (!to_stdout) {
     jsonl_file.emplace(o.jsonl.empty() ? out_dir / "frames.jsonl" : fs::path(o.jsonl));
@@ -304,7 +278,7 @@ void RunMain(const RunOptions& o, const GlobalOptions& g) {
     if (!jsonl_stream) throw IoError("cannot write " + jsonl_file->tmp().string());
   }
   std::ostream& jsonl = to_stdout ? std::cout : jsonl_stream;
-  std::optional<PendingFile> video_file;
+  std::optional<AtomicFile> video_file;
   cv::VideoWriter video;
 
   const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));

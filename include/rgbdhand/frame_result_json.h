@@ -3,7 +3,7 @@
 /// \file frame_result_json.h  (target rgbdhand::io)
 /// One `rgbdhand run` JSON line per frame (schema: docs/run.md):
 /// {"frame", "timestamp_us", "people": [{id, bbox_px, distance_m, hand_ids}],
-///  "hands": [{id, label, person_id, bbox_px, palm_center_px, palm_center_m, palm_radius_m, ...,
+///  "hands": [{id, person_id, bbox_px, palm_center_px, palm_center_m, palm_radius_m, ..., label,
 ///             fingertips, finger_count, gesture, gesture_confidence, frame_gesture, pointing}],
 ///  "events": [{type, track_id, frame, timestamp_us, ...}], "timing_ms": {stage: ms}, "warnings"?}
 /// `id` is the track id when tracking is on (0 while a new hand is not yet confirmed), else the

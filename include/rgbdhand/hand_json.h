@@ -22,6 +22,8 @@ namespace rgbdhand {
 struct HandJsonOptions {
   bool contour = false;  ///< Include the contour points.
   int decimals = 3;      ///< Digits after the point for pixels; metres get decimals + 3; 0..9.
+  bool recognition = false;  ///< Always write finger_count, fingertips, gesture, gesture_confidence
+                             ///< (else only when recognition filled them in).
 };
 
 /// One hand as a JSON object (no newline).

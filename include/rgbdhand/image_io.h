@@ -29,6 +29,27 @@ void WriteImage(const std::filesystem::path& path, const cv::Mat& image);
 void WriteFileAtomically(const std::filesystem::path& path,
                          const std::function<void(const std::filesystem::path& tmp)>& writer);
 
+/// A file written under a temporary name beside `path` and moved over `path` by Commit(); the
+/// destructor removes the temporary file when Commit() was not reached. For outputs written over a
+/// long time (a run's JSON lines, a video) that must never appear half-written under their name.
+/// The temporary name keeps the extension, so writers that choose a format by extension still work.
+class AtomicFile {
+ public:
+  /// \throws IoError when the folder does not exist or `path` is a folder.
+  explicit AtomicFile(std::filesystem::path path);
+  ~AtomicFile();
+  AtomicFile(const AtomicFile&) = delete;
+  AtomicFile& operator=(const AtomicFile&) = delete;
+  const std::filesystem::path& path() const { return path_; }
+  const std::filesystem::path& tmp() const { return tmp_; }
+  /// Renames the temporary file over `path`. \throws IoError when the rename fails.
+  void Commit();
+
+ private:
+  std::filesystem::path path_, tmp_;
+  bool committed_ = false;
+};
+
 /// Reads a whole text file. \throws IoError when it is missing or unreadable.
 std::string ReadTextFile(const std::filesystem::path& path);
 

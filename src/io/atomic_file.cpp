@@ -12,31 +12,38 @@ namespace rgbdhand {
 
 namespace fs = std::filesystem;
 
-void WriteFileAtomically(const fs::path& path, const std::function<void(const fs::path& tmp)>& writer) {
+AtomicFile::AtomicFile(fs::path path) : path_(std::move(path)) {
   static std::atomic<int> counter{0};
-  const fs::path parent = path.has_parent_path() ? path.parent_path() : fs::path(".");
+  const fs::path parent = path_.has_parent_path() ? path_.parent_path() : fs::path(".");
   std::error_code ec;
   if (!fs::is_directory(parent, ec)) {
-    throw IoError("cannot write " + path.string() + ": folder " + parent.string() + " does not exist");
+    throw IoError("cannot write " + path_.string() + ": folder " + parent.string() + " does not exist");
   }
-  if (fs::is_directory(path, ec)) {
-    throw IoError("cannot write " + path.string() + ": it is a folder");
+  if (fs::is_directory(path_, ec)) {
+    throw IoError("cannot write " + path_.string() + ": it is a folder");
   }
   // Same folder (so rename is atomic), same extension (so format-by-extension writers still work).
-  const fs::path tmp = parent / ("." + path.stem().string() + ".partial-" + std::to_string(::getpid()) +
-                                 "-" + std::to_string(counter++) + path.extension().string());
-  try {
-    writer(tmp);
-  } catch (...) {
-    fs::remove(tmp, ec);
-    throw;
-  }
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    std::error_code ignored;
-    fs::remove(tmp, ignored);
-    throw IoError("cannot write " + path.string() + ": " + ec.message());
-  }
+  tmp_ = parent / ("." + path_.stem().string() + ".partial-" + std::to_string(::getpid()) + "-" +
+                   std::to_string(counter++) + path_.extension().string());
+}
+
+AtomicFile::~AtomicFile() {
+  if (committed_) return;
+  std::error_code ignored;
+  fs::remove(tmp_, ignored);
+}
+
+void AtomicFile::Commit() {
+  std::error_code ec;
+  fs::rename(tmp_, path_, ec);
+  if (ec) throw IoError("cannot write " + path_.string() + ": " + ec.message());
+  committed_ = true;
+}
+
+void WriteFileAtomically(const fs::path& path, const std::function<void(const fs::path& tmp)>& writer) {
+  AtomicFile file(path);
+  writer(file.tmp());  // on an exception the destructor removes the temporary file
+  file.Commit();
 }
 
 std::string ReadTextFile(const fs::path& path) {

@@ -55,19 +55,10 @@ std::string FrameResultToJson(const FrameResult& r, const FrameJsonOptions& o) {
   j["people"] = std::move(people);
   Json hands = Json::array();
   for (const HandResult& hr : r.hands) {
-    Json h = internal::HandObject(hr.hand, o.hand);
-    Json out;
-    out["id"] = r.tracked ? hr.track_id : hr.hand.id;
+    HandJsonOptions hand_options = o.hand;
+    hand_options.recognition = true;  // the run schema always has the recognition fields
+    Json out = internal::HandObject(hr.hand, hand_options, r.tracked ? hr.track_id : hr.hand.id);
     out["label"] = hr.hand.id;
-    for (auto it = h.begin(); it != h.end(); ++it) {
-      if (it.key() != "id") out[it.key()] = it.value();
-    }
-    if (!out.contains("finger_count")) {
-      out["finger_count"] = hr.hand.finger_count;
-      out["fingertips"] = Json::array();
-      out["gesture"] = hr.hand.gesture;
-      out["gesture_confidence"] = Num(hr.hand.gesture_confidence, 4);
-    }
     out["frame_gesture"] = hr.frame_gesture;
     out["pointing"] = hr.pointing ? PointingObject(*hr.pointing, m) : Json(nullptr);
     hands.push_back(std::move(out));

@@ -53,21 +53,16 @@ cv::Mat ToGrey8(const cv::Mat& image) {
 }  // namespace
 
 std::vector<GestureSample> ReadGestureManifest(const fs::path& manifest) {
-  const std::string text = ReadTextFile(manifest);
-  std::stringstream in(text);
-  std::string line;
   std::vector<GestureSample> out;
   std::map<std::string, int> column;  // name -> cell index
   std::set<std::string> ids;
   size_t header_cells = 0;
   const fs::path base = manifest.parent_path();
-  int line_no = 0;
   bool header = true;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.empty()) continue;
-    const std::vector<std::string> cells = internal::SplitCsvLine(line);
+  for (const internal::CsvRow& row : internal::ReadCsvRows(manifest)) {
+    const int line_no = row.line;
+    const std::string& line = row.text;
+    const std::vector<std::string>& cells = row.cells;
     if (header) {
       for (size_t i = 0; i < cells.size(); ++i) column[cells[i]] = static_cast<int>(i);
       for (const char* name : kColumns) {

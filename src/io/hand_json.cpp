@@ -16,10 +16,10 @@ Json Num(double v, int decimals) {
 Json Pt(const cv::Point2d& p, int dec) { return Json::array({Num(p.x, dec), Num(p.y, dec)}); }
 Json Pt3(const cv::Point3d& p, int dec) { return Json::array({Num(p.x, dec), Num(p.y, dec), Num(p.z, dec)}); }
 
-Json HandObject(const HandObservation& h, const HandJsonOptions& o) {
+Json HandObject(const HandObservation& h, const HandJsonOptions& o, std::optional<int> id) {
   const int px = o.decimals, m = o.decimals + 3;
   Json j;
-  j["id"] = h.id;
+  j["id"] = id.value_or(h.id);
   j["person_id"] = h.person_id;
   j["bbox_px"] = Json::array({h.bbox_px.x, h.bbox_px.y, h.bbox_px.width, h.bbox_px.height});
   j["palm_center_px"] = Pt(h.palm_center_px, px);
@@ -39,7 +39,7 @@ Json HandObject(const HandObservation& h, const HandJsonOptions& o) {
     for (const cv::Point& p : h.contour) c.push_back(Json::array({p.x, p.y}));
     j["contour"] = std::move(c);
   }
-  if (!h.fingertips.empty() || h.finger_count > 0 || !h.gesture.empty()) {
+  if (o.recognition || !h.fingertips.empty() || h.finger_count > 0 || !h.gesture.empty()) {
     j["finger_count"] = h.finger_count;
     Json tips = Json::array();
     for (const Fingertip& t : h.fingertips) {

@@ -23,18 +23,13 @@ constexpr int kModelVersion = 1;
 }  // namespace
 
 std::vector<SkinManifestEntry> ReadSkinManifest(const fs::path& manifest) {
-  const std::string text = ReadTextFile(manifest);
-  std::stringstream in(text);
-  std::string line;
   std::vector<SkinManifestEntry> out;
-  int line_no = 0;
   const fs::path base = manifest.parent_path();
   bool header = true;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.empty()) continue;
-    const std::vector<std::string> cells = internal::SplitCsvLine(line);
+  for (const internal::CsvRow& row : internal::ReadCsvRows(manifest)) {
+    const int line_no = row.line;
+    const std::string& line = row.text;
+    const std::vector<std::string>& cells = row.cells;
     if (header) {
       if (cells.size() != 3 || cells[0] != "id" || cells[1] != "image" || cells[2] != "mask") {
         throw IoError("skin manifest " + manifest.string() + ": the header must be 'id,image,mask' (got '" + line + "')");

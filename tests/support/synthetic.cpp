@@ -2,6 +2,9 @@
 
 #include <string>
 
+#include <opencv2/imgproc.hpp>
+
+#include "rgbdhand/hand_shape.h"
 #include "rgbdhand/recording.h"
 
 namespace rgbdhand::test {
@@ -65,6 +68,14 @@ cv::Mat AsRoi(const cv::Mat& m) {
   cv::Mat roi = big(cv::Rect(4, 3, m.cols, m.rows));
   m.copyTo(roi);
   return roi;
+}
+
+std::optional<HandObservation> DescribeTruthHand(const SynthFrame& frame, int hand_id) {
+  const cv::Mat truth = frame.hand_mask == hand_id;
+  const cv::Rect box = cv::boundingRect(truth);
+  if (box.area() == 0) return std::nullopt;
+  return DescribeHand(truth(box), box,
+                      {frame.frame.depth, frame.frame.depth_unit_m, frame.frame.calibration.depth});
 }
 
 }  // namespace rgbdhand::test

@@ -5,12 +5,15 @@
 // recordings written with the project's own writer.
 
 #include <filesystem>
+#include <optional>
 #include <vector>
 
 #include <opencv2/core.hpp>
 
 #include "rgbdhand/camera.h"
 #include "rgbdhand/frame.h"
+#include "rgbdhand/hand.h"
+#include "rgbdhand/synth.h"
 
 namespace rgbdhand::test {
 
@@ -39,5 +42,10 @@ void WriteBoxRecording(const std::filesystem::path& dir, const RgbdCalibration& 
 
 /// A deep copy of `m` embedded in a larger image, returned as a non-contiguous ROI view.
 cv::Mat AsRoi(const cv::Mat& m);
+
+/// The ground-truth mask of hand `hand_id` of a synthetic frame, described as the segmenter
+/// describes its regions (DescribeHand on the mask's box with the frame's depth, no arm hint);
+/// nullopt when the hand has no pixel or no hand shape.
+std::optional<HandObservation> DescribeTruthHand(const SynthFrame& frame, int hand_id);
 
 }  // namespace rgbdhand::test
