@@ -6,11 +6,29 @@ option(RGBDHAND_BUILD_TESTS "Build the GoogleTest suite and register it with cte
 option(RGBDHAND_BUILD_BENCHMARKS "Build the Google Benchmark binary bench/rgbdhand_bench" OFF)
 option(RGBDHAND_BUILD_APPS "Build the rgbdhand command-line tool" ON)
 option(RGBDHAND_WERROR "Treat compiler warnings in our own targets as errors" OFF)
+option(RGBDHAND_BUILD_FUZZERS "Build the libFuzzer targets in fuzz/ (needs clang: CXX=clang++)" OFF)
+set(RGBDHAND_SANITIZE "" CACHE STRING "Build everything with these sanitizers, e.g. address,undefined (make sanitize)")
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
 endif()
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+# ---- Sanitizers and fuzzing (reliability, issue 10) ------------------------------------------
+# Applied to every target of the project, so the library, the CLI and the tests are all checked.
+# UndefinedBehaviorSanitizer aborts on the first report (-fno-sanitize-recover) so that ctest sees it.
+if(RGBDHAND_SANITIZE)
+  add_compile_options(-fsanitize=${RGBDHAND_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${RGBDHAND_SANITIZE})
+endif()
+if(RGBDHAND_BUILD_FUZZERS)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "RGBDHAND_BUILD_FUZZERS needs clang (libFuzzer): configure with -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  # Library code is instrumented for coverage; only the fuzz executables link libFuzzer's main.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
@@ -91,6 +109,7 @@ target_link_libraries(rgbdhand PRIVATE opencv_video)
 add_library(rgbdhand_io
   src/io/atomic_file.cpp
   src/io/image_io.cpp
+  src/io/file_storage_check.cpp
   src/io/calibration_io.cpp
   src/io/ply.cpp
   src/io/recording.cpp
@@ -190,6 +209,9 @@ if(RGBDHAND_BUILD_TESTS)
 endif()
 if(RGBDHAND_BUILD_BENCHMARKS)
   add_subdirectory(bench)
+endif()
+if(RGBDHAND_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
 endif()
 
 # ---- Install and package export --------------------------------------------------------------

@@ -215,6 +215,16 @@ double ReadNumber(const cv::FileNode& parent, const char* key, const std::string
   return static_cast<double>(n);
 }
 
+/// An image side: a whole number in 0..65536 (a cast of 1e10 or inf to int would be undefined).
+int ReadSide(const cv::FileNode& parent, const char* key, const std::string& where) {
+  const double v = ReadNumber(parent, key, where);
+  if (!(v >= 0 && v <= 65536) || v != std::floor(v)) {
+    throw InvalidArgument(where + ": field '" + key + "' must be a whole number of pixels in 0..65536 (got " +
+                          std::to_string(v) + ")");
+  }
+  return static_cast<int>(v);
+}
+
 std::vector<double> ReadNumbers(const cv::FileNode& n, size_t expected, const std::string& where) {
   std::vector<double> v;
   if (n.isSeq()) {
@@ -243,8 +253,8 @@ CameraIntrinsics ReadIntrinsics(const cv::FileNode& root, const char* key, const
   const cv::FileNode n = root[key];
   if (n.empty() || !n.isMap()) throw InvalidArgument(source + ": missing section '" + key + "'");
   CameraIntrinsics k;
-  k.width = static_cast<int>(ReadNumber(n, "width", where));
-  k.height = static_cast<int>(ReadNumber(n, "height", where));
+  k.width = ReadSide(n, "width", where);
+  k.height = ReadSide(n, "height", where);
   k.fx = ReadNumber(n, "fx", where);
   k.fy = ReadNumber(n, "fy", where);
   k.cx = ReadNumber(n, "cx", where);
@@ -288,6 +298,10 @@ RgbdCalibration CalibrationFromYaml(const std::string& yaml, const std::string& 
     }
   } catch (const cv::Exception& e) {
     throw InvalidArgument(source + ": not valid YAML (" + e.err + ")");
+  } catch (const Error&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw InvalidArgument(source + ": not valid YAML (" + e.what() + ")");
   }
   const cv::FileNode root = fs.root();
   if (root.empty() || !root.isMap()) throw InvalidArgument(source + ": not a YAML calibration (no map)");
@@ -308,6 +322,10 @@ RgbdCalibration CalibrationFromYaml(const std::string& yaml, const std::string& 
     }
   } catch (const cv::Exception& ex) {
     throw InvalidArgument(source + ": malformed calibration (" + ex.err + ")");
+  } catch (const Error&) {
+    throw;
+  } catch (const std::exception& ex) {  // std::length_error and the like from the parser (fuzzing)
+    throw InvalidArgument(source + ": malformed calibration (" + ex.what() + ")");
   }
   ThrowIfInvalid(c.Validate(), source);
   return c;

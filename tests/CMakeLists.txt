@@ -36,18 +36,32 @@ add_executable(rgbdhand_tests
   tracking_test.cpp
   # run: pipeline_test.cpp (issue 8)
   pipeline_test.cpp
+  # reliability: one regression test per fuzzing finding (issue 10)
+  fuzz_regression_test.cpp
 )
+# reliability: the libFuzzer harnesses are compiled into the suite too (each LLVMFuzzerTestOneInput
+# renamed), so FuzzRegression.KeptInputsReplayCleanly replays every kept finding in fuzz/regressions/
+# through the very code that found it, also in the sanitizer build (issue 10).
+set(RGBDHAND_FUZZ_HARNESSES image tum_recording pair_recording calibration manifest ground_truth model
+    pipeline_config rosbag)
+foreach(_h IN LISTS RGBDHAND_FUZZ_HARNESSES)
+  target_sources(rgbdhand_tests PRIVATE ${PROJECT_SOURCE_DIR}/fuzz/fuzz_${_h}.cpp)
+  set_source_files_properties(${PROJECT_SOURCE_DIR}/fuzz/fuzz_${_h}.cpp TARGET_DIRECTORY rgbdhand_tests
+    PROPERTIES COMPILE_DEFINITIONS "LLVMFuzzerTestOneInput=RgbdhandFuzz_${_h}")
+endforeach()
 target_link_libraries(rgbdhand_tests PRIVATE rgbdhand rgbdhand_io GTest::gtest_main GTest::gmock opencv_imgcodecs opencv_calib3d nlohmann_json::nlohmann_json)
 target_include_directories(rgbdhand_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(rgbdhand_tests PRIVATE
   RGBDHAND_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+  RGBDHAND_FUZZ_REGRESSIONS_DIR="${PROJECT_SOURCE_DIR}/fuzz/regressions"
   RGBDHAND_CLI_PATH="$<TARGET_FILE:rgbdhand_cli>")
 add_dependencies(rgbdhand_tests rgbdhand_cli)
 rgbdhand_warnings(rgbdhand_tests)
 gtest_discover_tests(rgbdhand_tests DISCOVERY_TIMEOUT 60)
 
 # A tiny consumer project built against the installed package: find_package(rgbdhand) must give
-# rgbdhand::rgbdhand and rgbdhand::io.
+# rgbdhand::rgbdhand and rgbdhand::io. Not in sanitizer builds: the consumer is built without them.
+if(NOT RGBDHAND_SANITIZE)
 add_test(NAME Install.ConsumerProjectBuilds
   COMMAND ${CMAKE_COMMAND}
     -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
@@ -55,3 +69,4 @@ add_test(NAME Install.ConsumerProjectBuilds
     -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_check
     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/check_install.cmake)
 set_tests_properties(Install.ConsumerProjectBuilds PROPERTIES TIMEOUT 300)
+endif()

@@ -7,6 +7,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "rgbdhand/error.h"
+#include "support/error_of.h"
 #include "support/temp_dir.h"
 
 namespace rgbdhand {
@@ -15,14 +16,8 @@ namespace {
 using ::testing::HasSubstr;
 namespace fs = std::filesystem;
 
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
+constexpr auto ErrorOf = [](const std::function<void()>& f) { return test::ErrorOf<IoError>(f); };
+
 
 int FilesIn(const fs::path& dir) {
   int n = 0;
@@ -98,6 +93,80 @@ TEST(ImageIo, ReadTextFileReportsMissingFiles) {
   EXPECT_THROW(ReadTextFile(dir / "none.txt"), IoError);
   std::ofstream(dir / "t.txt") << "a\nb";
   EXPECT_EQ(ReadTextFile(dir / "t.txt"), "a\nb");
+}
+
+std::vector<uint8_t> Encode(const std::string& ext, const cv::Mat& image) {
+  std::vector<uint8_t> bytes;
+  EXPECT_TRUE(cv::imencode(ext, image, bytes)) << ext;
+  return bytes;
+}
+
+void WriteBytes(const fs::path& path, const std::vector<uint8_t>& bytes) {
+  std::ofstream(path, std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()),
+                                              static_cast<std::streamsize>(bytes.size()));
+}
+
+TEST(ImageIo, SniffReadsTheSizeOfEveryAcceptedFormat) {
+  const cv::Mat colour(37, 53, CV_8UC3, cv::Scalar(10, 20, 30));
+  const cv::Mat depth(37, 53, CV_16UC1, cv::Scalar(1234));
+  for (const auto& [ext, format, image] : {std::tuple{".png", "PNG", depth}, {".jpg", "JPEG", colour},
+                                          {".pgm", "PNM", depth}, {".ppm", "PNM", colour},
+                                          {".tiff", "TIFF", depth}, {".bmp", "BMP", colour}}) {
+    const std::vector<uint8_t> bytes = Encode(ext, image);
+    const auto header = SniffImageHeader(bytes);
+    ASSERT_TRUE(header) << ext;
+    EXPECT_EQ(header->format, format) << ext;
+    EXPECT_EQ(header->width, 53) << ext;
+    EXPECT_EQ(header->height, 37) << ext;
+    EXPECT_EQ(DecodeImage(bytes, "test").size(), cv::Size(53, 37)) << ext;
+  }
+  EXPECT_FALSE(SniffImageHeader(std::vector<uint8_t>{'G', 'I', 'F', '8', '9', 'a'}));
+  EXPECT_FALSE(SniffImageHeader(std::vector<uint8_t>{}));
+}
+
+// Issue 10: a few bytes claiming a 100000 x 100000 image are refused before anything is allocated.
+TEST(ImageIo, AbsurdHeaderSizesAreRefusedBeforeDecoding) {
+  test::TempDir dir;
+  std::vector<uint8_t> png = Encode(".png", cv::Mat(4, 4, CV_16UC1, cv::Scalar(7)));
+  for (int k = 0; k < 2; ++k) {  // IHDR width and height, big-endian 100000
+    png[16 + 4 * k] = 0x00, png[17 + 4 * k] = 0x01, png[18 + 4 * k] = 0x86, png[19 + 4 * k] = 0xA0;
+  }
+  WriteBytes(dir / "huge.png", png);
+  const std::string m = ErrorOf([&] { ReadDepthImage(dir / "huge.png"); });
+  EXPECT_THAT(m, HasSubstr("huge.png"));
+  EXPECT_THAT(m, HasSubstr("100000x100000"));
+  EXPECT_THAT(m, HasSubstr("over the limit"));
+
+  const std::string pgm = "P5\n# a comment\n100000 100000\n65535\n";
+  WriteBytes(dir / "huge.pgm", std::vector<uint8_t>(pgm.begin(), pgm.end()));
+  EXPECT_THAT(ErrorOf([&] { ReadDepthImage(dir / "huge.pgm"); }), HasSubstr("over the limit"));
+
+  std::vector<uint8_t> bmp = Encode(".bmp", cv::Mat(4, 4, CV_8UC3));
+  bmp[18] = 0xFF, bmp[19] = 0xFF, bmp[20] = 0xFF, bmp[21] = 0x7F;  // width 2^31 - 1
+  WriteBytes(dir / "wide.bmp", bmp);
+  EXPECT_THAT(ErrorOf([&] { ReadColorImage(dir / "wide.bmp"); }), HasSubstr("over the limit"));
+
+  std::vector<uint8_t> zero = Encode(".png", cv::Mat(4, 4, CV_8UC3));
+  std::fill(zero.begin() + 16, zero.begin() + 20, 0);
+  WriteBytes(dir / "zero.png", zero);
+  EXPECT_THAT(ErrorOf([&] { ReadColorImage(dir / "zero.png"); }), HasSubstr("empty size"));
+
+  const std::string gif = "GIF89a\x01\x00\x01\x00";
+  WriteBytes(dir / "x.gif", std::vector<uint8_t>(gif.begin(), gif.end()));
+  EXPECT_THAT(ErrorOf([&] { ReadColorImage(dir / "x.gif"); }), HasSubstr("not PNG, JPEG, PNM, TIFF or BMP"));
+}
+
+TEST(ImageIo, FilesOverTheSizeLimitAreRefusedUnread) {
+  test::TempDir dir;
+  {
+    std::ofstream(dir / "big.txt") << "x";
+  }
+  fs::resize_file(dir / "big.txt", static_cast<uintmax_t>(kMaxTextFileBytes) + 1);  // sparse: no disk used
+  const std::string m = ErrorOf([&] { ReadTextFile(dir / "big.txt"); });
+  EXPECT_THAT(m, HasSubstr("big.txt"));
+  EXPECT_THAT(m, HasSubstr("more than the"));
+  EXPECT_THAT(ErrorOf([&] { ReadFileBytes(dir / "big.txt", 10, "list"); }), HasSubstr("list "));
+  EXPECT_EQ(ReadFileBytes("/proc/self/stat", 1 << 20, "proc").empty(), false) << "files of unknown size";
 }
 
 }  // namespace

@@ -447,6 +447,23 @@ TEST_F(RunCli, BadInputGivesAClearErrorAndKeepsEarlierFrames) {
   for (const Json& l : lines) EXPECT_LT(l["frame"].get<int>(), 5);
 }
 
+// The soak check of make soak (issue 10), on a short run: samples land in summary.json, a generous
+// allowance passes, a negative one is a usage error.
+TEST_F(RunCli, MemoryGrowthCheck) {
+  const auto out = *dir_ / "soak";
+  const auto r = test::RunCli("run --synth-frames 30 --synth-seed 2 --memory --max-memory-growth 4096 --out " +
+                              test::ShellQuote(out));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("memory flat"));
+  const Json summary = Json::parse(ReadAll(out / "summary.json"));
+  ASSERT_GE(summary["resident_mib"].size(), 2u);
+  EXPECT_GT(summary["resident_mib"][0][1].get<double>(), 1.0);
+  EXPECT_EQ(test::RunCli("-q run --synth-frames 3 --memory --max-memory-growth -1 --out " +
+                         test::ShellQuote(*dir_ / "soak_bad"))
+                .code,
+            2);
+}
+
 TEST_F(RunCli, EvalTrackingScoresIds) {
   const auto r = test::RunCli("-q eval tracking " + Scene() + " --json --dropout 5 --dropout-frames 3");
   ASSERT_EQ(r.code, 0) << r.out;

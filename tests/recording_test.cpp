@@ -113,6 +113,20 @@ TEST(Recording, TruncatedRecordingIsRefusedWithACount) {
   EXPECT_THAT(m, HasSubstr("000003.png"));
 }
 
+// Issue 10: a list of a million files that are not there is refused with one message, quickly and
+// without holding a million entries.
+TEST(Recording, AMillionMissingFilesAreRefusedWithOneMessage) {
+  test::TempDir dir;
+  test::WriteBoxRecording(dir / "rec", test::SmallCalibration(), 1);
+  {
+    std::ofstream list(dir / "rec" / "depth.txt");
+    for (int i = 0; i < 1'000'000; ++i) list << i << ".0 depth/missing" << i << ".png\n";
+  }
+  const std::string m = ErrorOf<IoError>([&] { RecordingReader::Open(dir / "rec"); });
+  EXPECT_THAT(m, HasSubstr("lists 1000000 files of which 1000000 do not exist"));
+  EXPECT_THAT(m, HasSubstr("missing0.png (line 1)"));
+}
+
 TEST(Recording, FrameThatChangedTypeOrSizeIsAnIoErrorOnRead) {
   test::TempDir dir;
   test::WriteBoxRecording(dir / "rec", test::SmallCalibration(), 3);

@@ -15,7 +15,13 @@
 
 namespace rgbdhand::cli {
 
-enum ExitCode : int { kExitOk = 0, kExitFailure = 1, kExitUsage = 2, kExitIo = 3 };
+enum ExitCode : int { kExitOk = 0, kExitFailure = 1, kExitUsage = 2, kExitIo = 3, kExitCheckFailed = 4 };
+
+/// A run that completed but failed a check it was asked to make, e.g. run --max-memory-growth (exit 4).
+class CheckFailed : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
 
 /// A command line that parsed but makes no sense (exit 2).
 class UsageError : public std::runtime_error {

@@ -8,11 +8,13 @@
 #include <tbb/global_control.h>
 #include <tbb/parallel_pipeline.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <iomanip>
 #include <iostream>
 #include <map>
 #include <memory>
@@ -50,6 +52,7 @@ struct RunOptions {
   uint64_t synth_seed = 1;
   int synth_people = 1, synth_hands = 2;
   bool memory = false;
+  double max_memory_growth_mib = -1;  // with --memory: fail when resident memory grows more than this
   std::string camera;  // kinect1, openni2
   int device = 0;
   std::string uri;
@@ -480,6 +483,23 @@ void RunMain(const RunOptions& o, const GlobalOptions& g) {
   if (!fault.empty()) {
     throw IoError(fault + " (the " + std::to_string(totals.frames) + " frames before it were written)");
   }
+  if (o.max_memory_growth_mib >= 0 && !memory.empty()) {
+    // The soak check: after a warm-up of 1000 frames (allocator pools, threads, tracks) resident memory
+    // must stay within the allowed growth for the rest of the run.
+    auto base = std::find_if(memory.begin(), memory.end(), [](const auto& fm) { return fm.first >= 1000; });
+    if (base == memory.end()) base = memory.begin();
+    double peak = base->second;
+    int peak_frame = base->first;
+    for (auto it = base; it != memory.end(); ++it) {
+      if (it->second > peak) peak = it->second, peak_frame = it->first;
+    }
+    std::ostringstream msg;
+    msg << std::fixed << std::setprecision(1) << "resident memory " << base->second << " MiB at frame " << base->first
+        << ", peak " << peak << " MiB at frame " << peak_frame << ": growth " << peak - base->second
+        << " MiB (allowed " << o.max_memory_growth_mib << ")";
+    if (peak - base->second > o.max_memory_growth_mib) throw CheckFailed("run: " + msg.str());
+    Note(g, "run: memory flat: " + msg.str());
+  }
 }
 
 // ---- eval tracking -----------------------------------------------------------------------------
@@ -627,6 +647,10 @@ void AddRunCommands(CLI::App& app, const GlobalOptions& g) {
   cmd->add_option("--synth-people", o->synth_people, "People in the synthetic scene: 1 or 2")->default_val(1)->check(CLI::Range(1, 2));
   cmd->add_option("--synth-hands", o->synth_hands, "Raised hands per synthetic person: 1 or 2")->default_val(2)->check(CLI::Range(1, 2));
   cmd->add_flag("--memory", o->memory, "Sample the resident memory every 500 frames into summary.json and the report");
+  cmd->add_option("--max-memory-growth", o->max_memory_growth_mib,
+                  "With --memory: exit with status 4 when resident memory grows by more than this many MiB after "
+                  "the first 1000 frames (a soak test: make soak)")
+      ->check(CLI::Range(0.0, 1e6));
   cmd->add_option("--camera", o->camera, "Live camera instead of INPUT: kinect1 (libfreenect) or openni2");
   cmd->add_option("--device", o->device, "Camera index")->default_val(0);
   cmd->add_option("--uri", o->uri, "OpenNI2 device URI");

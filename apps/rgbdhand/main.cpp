@@ -1,5 +1,5 @@
 // rgbdhand: the command-line tool. Parses the command line, dispatches to a subcommand and maps
-// every failure to an exit code: 0 ok, 1 failure, 2 usage, 3 input/output.
+// every failure to an exit code: 0 ok, 1 failure, 2 usage, 3 input/output, 4 a requested check failed.
 
 #include <iostream>
 
@@ -49,6 +49,9 @@ int main(int argc, char** argv) {
   } catch (const UsageError& e) {
     std::cerr << "rgbdhand: " << e.what() << "\n";
     return kExitUsage;
+  } catch (const CheckFailed& e) {
+    std::cerr << "rgbdhand: check failed: " << e.what() << "\n";
+    return kExitCheckFailed;
   } catch (const rgbdhand::InvalidArgument& e) {
     std::cerr << "rgbdhand: invalid argument: " << e.what() << "\n";
     return kExitUsage;

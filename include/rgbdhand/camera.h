@@ -82,6 +82,8 @@ RgbdCalibration GenericCalibration(cv::Size depth_size, cv::Size color_size, dou
 
 /// YAML (cv::FileStorage) text of a calibration, and back. `source` names the text in errors.
 /// \throws InvalidArgument when a field is missing, malformed or invalid (for example fx <= 0).
+/// For text from elsewhere use ReadCalibration (calibration_io.h): it first checks the text with a
+/// strict YAML parser, because OpenCV's own can hang on some malformed YAML (docs/reliability.md).
 std::string CalibrationToYaml(const RgbdCalibration& calibration);
 RgbdCalibration CalibrationFromYaml(const std::string& yaml, const std::string& source);
 

@@ -46,16 +46,35 @@ void WriteFileAtomically(const fs::path& path, const std::function<void(const fs
   file.Commit();
 }
 
-std::string ReadTextFile(const fs::path& path) {
+std::string ReadFileBytes(const fs::path& path, int64_t max_bytes, const std::string& what) {
+  const std::string name = what.empty() ? path.string() : what + " " + path.string();
   std::error_code ec;
-  if (!fs::exists(path, ec)) throw IoError(path.string() + ": no such file");
-  if (fs::is_directory(path, ec)) throw IoError(path.string() + ": is a folder, expected a file");
+  if (!fs::exists(path, ec)) throw IoError(name + ": no such file");
+  if (fs::is_directory(path, ec)) throw IoError(name + ": is a folder, expected a file");
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw IoError(path.string() + ": cannot open for reading");
-  std::ostringstream s;
-  s << in.rdbuf();
-  if (in.bad()) throw IoError(path.string() + ": read error");
-  return s.str();
+  if (!in) throw IoError(name + ": cannot open for reading");
+  std::error_code size_ec;
+  const uintmax_t size = fs::is_regular_file(path, size_ec) ? fs::file_size(path, size_ec) : 0;
+  if (!size_ec && size > static_cast<uintmax_t>(max_bytes)) {
+    throw IoError(name + ": " + std::to_string(size) + " bytes, more than the " + std::to_string(max_bytes) +
+                  " this reader accepts (corrupt, or not the file meant?)");
+  }
+  // Read in chunks whatever the size says (files of /proc report 0), still bounded.
+  std::string bytes;
+  if (!size_ec && size > 0) bytes.reserve(static_cast<size_t>(size));
+  char chunk[65536];
+  while (in.read(chunk, sizeof chunk) || in.gcount() > 0) {
+    bytes.append(chunk, static_cast<size_t>(in.gcount()));
+    if (static_cast<int64_t>(bytes.size()) > max_bytes) {
+      throw IoError(name + ": more than the " + std::to_string(max_bytes) + " bytes this reader accepts");
+    }
+  }
+  if (in.bad()) throw IoError(name + ": read error");
+  return bytes;
+}
+
+std::string ReadTextFile(const fs::path& path) {
+  return ReadFileBytes(path, kMaxTextFileBytes, "");
 }
 
 }  // namespace rgbdhand

@@ -1,6 +1,8 @@
+#include <exception>
 #include <fstream>
 #include <system_error>
 
+#include "io/file_storage_check.h"
 #include "rgbdhand/calibration_io.h"
 #include "rgbdhand/error.h"
 #include "rgbdhand/image_io.h"
@@ -12,10 +14,20 @@ namespace fs = std::filesystem;
 RgbdCalibration ReadCalibration(const fs::path& path) {
   const std::string text = ReadTextFile(path);
   if (text.empty()) throw IoError("calibration " + path.string() + ": file is empty");
+  // OpenCV's YAML parser hangs on some malformed text: check it first (file_storage_check.h).
+  if (const std::string problem = internal::FileStorageTextProblem(text); !problem.empty()) {
+    throw IoError("calibration " + path.string() + ": not valid YAML (" + problem + ")");
+  }
   try {
     return CalibrationFromYaml(text, "calibration " + path.string());
   } catch (const InvalidArgument& e) {
     throw IoError(e.what());  // a bad file is an input problem, not a caller's contract violation
+  } catch (const Error&) {
+    throw;
+  } catch (const std::exception& e) {
+    // cv::FileStorage's YAML parser throws std::length_error (and the like) on some malformed
+    // text, which CalibrationFromYaml does not catch (fuzzing, issue 10).
+    throw IoError("calibration " + path.string() + ": not valid YAML (" + e.what() + ")");
   }
 }
 

@@ -36,11 +36,7 @@ cv::Mat Decode(const fs::path& path, const char* what, const std::string& id) {
   if (!fs::is_regular_file(path, ec)) {
     throw IoError("gesture sample " + id + ": " + what + " " + path.string() + ": no such file");
   }
-  cv::Mat image = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
-  if (image.empty()) {
-    throw IoError("gesture sample " + id + ": " + what + " " + path.string() + ": cannot decode as an image");
-  }
-  return image;
+  return ReadImage(path, "gesture sample " + id + ": " + what);  // size limits checked before decoding
 }
 
 cv::Mat ToGrey8(const cv::Mat& image) {

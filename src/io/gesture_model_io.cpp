@@ -2,8 +2,12 @@
 
 #include "rgbdhand/gesture_model_io.h"
 
+#include <charconv>
+#include <cmath>
 #include <fstream>
+#include <limits>
 
+#include "io/file_storage_check.h"
 #include "rgbdhand/error.h"
 #include "rgbdhand/image_io.h"
 
@@ -53,6 +57,14 @@ void WriteParams(cv::FileStorage& fs, const GestureClassifierParams& p) {
   fs << "}";
 }
 
+/// v as an index when it is a whole number in [lo, hi]; the model files store indices as doubles
+/// (casting a NaN or 1e300 to int would be undefined behaviour).
+bool ToIndex(double v, int lo, int hi, int& out) {
+  if (!std::isfinite(v) || v != std::floor(v) || v < lo || v > hi) return false;
+  out = static_cast<int>(v);
+  return true;
+}
+
 template <typename T>
 void Get(const cv::FileNode& n, const char* key, T& v) {
   const cv::FileNode x = n[key];
@@ -67,7 +79,13 @@ GestureClassifierParams ReadParams(const cv::FileNode& n, const std::string& whe
   if (!k) throw IoError(where + ": unknown classifier kind '" + kind + "'");
   p.kind = *k;
   Get(n, "seed", seed);
-  if (!seed.empty()) p.seed = std::stoull(seed);
+  if (!seed.empty()) {
+    const auto [end, ec] = std::from_chars(seed.data(), seed.data() + seed.size(), p.seed);
+    if (ec != std::errc() || end != seed.data() + seed.size()) {
+      throw IoError(where + ": seed must be a whole number 0.." + std::to_string(std::numeric_limits<uint64_t>::max()) +
+                    " (got '" + seed + "')");
+    }
+  }
   Get(n, "curve_step_deg", p.curve.step_deg);
   Get(n, "finger_method", method);
   if (!method.empty()) {
@@ -124,7 +142,7 @@ GestureClassifierParams ReadParams(const cv::FileNode& n, const std::string& whe
 void SaveGestureModel(const std::filesystem::path& path, const GestureModel& m) {
   const bool json = path.extension() == ".json";
   cv::FileStorage fs(json ? ".json" : ".yml",
-                     cv::FileStorage::WRITE | cv::FileStorage::MEMORY | cv::FileStorage::BASE64);
+                     cv::FileStorage::WRITE | cv::FileStorage::MEMORY);  // no base64: see file_storage_check.h
   fs << "format" << kFormat;
   fs << "version" << kVersion;
   fs << "classifier" << ToString(m.params.kind);
@@ -183,13 +201,20 @@ void SaveGestureModel(const std::filesystem::path& path, const GestureModel& m) 
 GestureModel LoadGestureModel(const std::filesystem::path& path) {
   const std::string where = "gesture model " + path.string();
   const std::string text = ReadTextFile(path);
+  if (const std::string problem = internal::FileStorageTextProblem(text); !problem.empty()) {
+    throw IoError(where + ": not a YAML/JSON model file (" + problem + ")");
+  }
   cv::FileStorage fs;
   try {
     fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY);
   } catch (const cv::Exception& e) {
     throw IoError(where + ": not a YAML/JSON model file (" + e.what() + ")");
+  } catch (const std::exception& e) {
+    // OpenCV's parsers also throw std::length_error and the like on malformed text (fuzzing, issue 10).
+    throw IoError(where + ": not a YAML/JSON model file (" + e.what() + ")");
   }
   if (!fs.isOpened()) throw IoError(where + ": not a YAML/JSON model file");
+  if (!fs.root().isMap()) throw IoError(where + ": not a gesture model (the file is not a map of fields)");
   std::string format;
   int version = 0;
   Get(fs.root(), "format", format);
@@ -208,11 +233,25 @@ GestureModel LoadGestureModel(const std::filesystem::path& path) {
         cv::Mat clusters;
         fs["clusters"] >> clusters;
         m.templates.resize(template_labels.size());
-        for (size_t t = 0; t < template_labels.size(); ++t) m.templates[t].label = template_labels[t];
+        const int classes = static_cast<int>(m.labels.size());
+        for (size_t t = 0; t < template_labels.size(); ++t) {
+          if (template_labels[t] < 0 || template_labels[t] >= classes) {
+            throw IoError(where + ": template " + std::to_string(t) + " has label index " +
+                          std::to_string(template_labels[t]) + ", outside the " + std::to_string(classes) + " labels");
+          }
+          m.templates[t].label = template_labels[t];
+        }
+        if (!clusters.empty() && (clusters.type() != CV_64FC1 || clusters.cols != 5)) {
+          throw IoError(where + ": clusters must be a matrix of doubles with 5 columns (template, label, begin_deg, "
+                        "end_deg, weight)");
+        }
         for (int i = 0; i < clusters.rows; ++i) {
           const double* r = clusters.ptr<double>(i);
-          const int t = static_cast<int>(r[0]);
-          if (t < 0 || t >= static_cast<int>(m.templates.size())) throw IoError(where + ": bad template index");
+          int t = -1;
+          if (!ToIndex(r[0], 0, static_cast<int>(m.templates.size()) - 1, t)) throw IoError(where + ": bad template index");
+          if (!std::isfinite(r[2]) || !std::isfinite(r[3]) || !std::isfinite(r[4])) {
+            throw IoError(where + ": cluster " + std::to_string(i) + " has a non-finite angle or weight");
+          }
           m.templates[t].signature.push_back({r[2], r[3], r[4]});
         }
         break;
@@ -222,18 +261,23 @@ GestureModel LoadGestureModel(const std::filesystem::path& path) {
         fs["tree_nodes"] >> nodes;
         Get(fs.root(), "tree_alpha", m.tree_alpha);
         const int classes = static_cast<int>(m.labels.size());
-        if (nodes.empty() || nodes.cols != 5 + classes) throw IoError(where + ": tree_nodes has the wrong shape");
+        if (nodes.empty() || nodes.type() != CV_64FC1 || nodes.cols != 5 + classes) {
+          throw IoError(where + ": tree_nodes has the wrong shape (a matrix of doubles with 5 + labels columns)");
+        }
         for (int i = 0; i < nodes.rows; ++i) {
           const double* r = nodes.ptr<double>(i);
+          const std::string node = where + ": tree node " + std::to_string(i);
           TreeNode n;
-          n.feature = static_cast<int>(r[0]);
+          // feature: -1 = leaf, else an index into the moment features the tree splits on.
+          if (!ToIndex(r[0], -1, kMomentFeatureCount - 1, n.feature)) {
+            throw IoError(node + " splits on feature " + std::to_string(r[0]) + " (expected -1 or 0.." +
+                          std::to_string(kMomentFeatureCount - 1) + ")");
+          }
           n.threshold = r[1];
-          n.left = static_cast<int>(r[2]);
-          n.right = static_cast<int>(r[3]);
-          n.label = static_cast<int>(r[4]);
+          if (!ToIndex(r[4], 0, classes - 1, n.label)) throw IoError(node + " has a label index outside the labels");
           n.counts.assign(r + 5, r + 5 + classes);
-          if (n.feature >= 0 && (n.left <= i || n.right <= i || n.left >= nodes.rows || n.right >= nodes.rows)) {
-            throw IoError(where + ": tree node " + std::to_string(i) + " has bad children");
+          if (n.feature >= 0 && (!ToIndex(r[2], i + 1, nodes.rows - 1, n.left) || !ToIndex(r[3], i + 1, nodes.rows - 1, n.right))) {
+            throw IoError(node + " has bad children");
           }
           m.tree.push_back(n);
         }
@@ -243,12 +287,40 @@ GestureModel LoadGestureModel(const std::filesystem::path& path) {
         cv::Mat mean, scale;
         fs["feature_mean"] >> mean;
         fs["feature_scale"] >> scale;
-        if (mean.empty() || mean.total() != scale.total()) throw IoError(where + ": bad feature standardisation");
+        if (mean.empty() || mean.total() != scale.total() || mean.type() != CV_32FC1 || scale.type() != CV_32FC1) {
+          throw IoError(where + ": bad feature standardisation (feature_mean and feature_scale must be float rows of "
+                        "one length)");
+        }
         m.feature_mean.assign(mean.ptr<float>(), mean.ptr<float>() + mean.total());
         m.feature_scale.assign(scale.ptr<float>(), scale.ptr<float>() + scale.total());
         cv::Ptr<cv::ml::SVM> svm = cv::ml::SVM::create();
         svm->read(fs["opencv_ml_svm"]);
         if (!svm->isTrained()) throw IoError(where + ": the SVM is missing or unreadable");
+        if (svm->getVarCount() != static_cast<int>(mean.total())) {
+          throw IoError(where + ": the SVM takes " + std::to_string(svm->getVarCount()) + " features but the "
+                        "standardisation has " + std::to_string(mean.total()));
+        }
+        int svm_classes = 0;
+        Get(fs["opencv_ml_svm"], "class_count", svm_classes);
+        if (svm->getType() != cv::ml::SVM::C_SVC || svm_classes != static_cast<int>(m.labels.size())) {
+          throw IoError(where + ": the SVM must be a C_SVC over the model's " + std::to_string(m.labels.size()) +
+                        " labels (it has " + std::to_string(svm_classes) + " classes)");
+        }
+        // cv::ml::SVM::read checks little: the support vectors and the decision functions' indices
+        // into them must agree, or predict() reads out of bounds (fuzzing, issue 10).
+        const cv::Mat sv = svm->getSupportVectors();
+        if (sv.empty() || sv.type() != CV_32FC1 || sv.cols != svm->getVarCount()) {
+          throw IoError(where + ": the SVM's support vectors do not match its feature count");
+        }
+        const int pairs = svm_classes * (svm_classes - 1) / 2;
+        for (int d = 0; d < pairs; ++d) {
+          cv::Mat alpha, svidx;
+          svm->getDecisionFunction(d, alpha, svidx);
+          bool ok = alpha.type() == CV_64FC1 && svidx.type() == CV_32SC1 && alpha.total() == svidx.total() &&
+                    svidx.total() > 0;
+          for (size_t k = 0; ok && k < svidx.total(); ++k) ok = svidx.at<int>(int(k)) >= 0 && svidx.at<int>(int(k)) < sv.rows;
+          if (!ok) throw IoError(where + ": the SVM's decision function " + std::to_string(d) + " is inconsistent");
+        }
         cv::FileStorage out(".yml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY);
         out << "opencv_ml_svm" << "{";
         svm->write(out);

@@ -1,6 +1,9 @@
 #include "rgbdhand/ground_truth_io.h"
 
 #include <cmath>
+#include <cstdint>
+#include <limits>
+#include <type_traits>
 
 #include <nlohmann/json.hpp>
 
@@ -39,6 +42,19 @@ const json& Field(const json& j, const char* key, const std::string& where) {
 template <class T>
 T Get(const json& j, const char* key, const std::string& where) {
   const json& v = Field(j, key, where);
+  if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
+    // nlohmann-json converts a float (3.5e23) to an integer by a plain cast, which is undefined
+    // behaviour out of range; so integers must be written as integers, and fit (fuzzing, issue 10).
+    const bool fits = v.is_number_integer() &&
+                      (v.is_number_unsigned() ? v.get<uint64_t>() <= uint64_t(std::numeric_limits<T>::max())
+                                              : v.get<int64_t>() >= int64_t(std::numeric_limits<T>::min()) &&
+                                                    v.get<int64_t>() <= int64_t(std::numeric_limits<T>::max()));
+    if (!fits) {
+      throw InvalidArgument("GroundTruthFromJson: field " + where + "." + key + " must be a whole number in " +
+                            std::to_string(std::numeric_limits<T>::min()) + ".." +
+                            std::to_string(std::numeric_limits<T>::max()));
+    }
+  }
   try {
     return v.get<T>();
   } catch (const json::exception&) {

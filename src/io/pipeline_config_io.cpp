@@ -9,6 +9,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "io/file_storage_check.h"
 #include "rgbdhand/error.h"
 #include "rgbdhand/pipeline_config.h"
 
@@ -412,6 +413,10 @@ class Reader {
   void CheckUnknown(const YAML::Node& node, const std::string& prefix) const {
     if (!node.IsMap()) return;
     for (const auto& kv : node) {
+      if (!kv.first.IsScalar()) {
+        throw InvalidArgument(source_ + ": a key " + (prefix.empty() ? "" : "under '" + prefix + "' ") +
+                              "is a " + YamlTypeName(kv.first) + ", not a name");
+      }
       const std::string key = prefix.empty() ? kv.first.as<std::string>() : prefix + "." + kv.first.as<std::string>();
       if (!seen_.count(key)) {
         throw InvalidArgument(source_ + ": unknown key '" + key + "' (rgbdhand run --print-config lists every key)");
@@ -505,6 +510,9 @@ std::string PipelineConfigToYaml(const PipelineConfig& config) {
 }
 
 void ApplyPipelineYaml(PipelineConfig& config, const std::string& yaml, const std::string& source) {
+  if (const std::string problem = internal::TextProblem(yaml); !problem.empty()) {
+    throw InvalidArgument(source + ": not a configuration: " + problem);
+  }
   YAML::Node root;
   try {
     root = YAML::Load(yaml);

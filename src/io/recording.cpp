@@ -7,6 +7,8 @@
 #include <fstream>
 #include <map>
 #include <sstream>
+#include <unordered_map>
+#include <unordered_set>
 #include <system_error>
 
 #include <unistd.h>
@@ -82,6 +84,28 @@ std::string FormatSeconds(int64_t us) {
   return buf;
 }
 
+/// Which files exist, from one directory listing per folder instead of one stat() per listed file:
+/// opening a list of 100000 frames (or a million missing ones) takes milliseconds.
+class FolderListing {
+ public:
+  bool Contains(const fs::path& file) {
+    const std::string folder = file.parent_path().string();
+    auto it = names_.find(folder);
+    if (it == names_.end()) {
+      std::unordered_set<std::string> names;
+      std::error_code ec;
+      for (fs::directory_iterator d(folder.empty() ? "." : folder, ec), end; !ec && d != end; d.increment(ec)) {
+        names.insert(d->path().filename().string());
+      }
+      it = names_.emplace(folder, std::move(names)).first;
+    }
+    return it->second.contains(file.filename().string());
+  }
+
+ private:
+  std::unordered_map<std::string, std::unordered_set<std::string>> names_;
+};
+
 /// Reads a TUM list ("timestamp path" lines, '#' comments). Paths are relative to `dir`.
 std::vector<ListEntry> ReadTumList(const fs::path& dir, const std::string& name) {
   const fs::path list_path = dir / name;
@@ -90,6 +114,9 @@ std::vector<ListEntry> ReadTumList(const fs::path& dir, const std::string& name)
   std::istringstream in(text);
   std::string line;
   int line_no = 0;
+  int64_t listed = 0, missing = 0;
+  std::string first_missing;
+  FolderListing listing;
   while (std::getline(in, line)) {
     ++line_no;
     const std::string t = Trim(line);
@@ -102,24 +129,24 @@ std::vector<ListEntry> ReadTumList(const fs::path& dir, const std::string& name)
       throw IoError(list_path.string() + " line " + std::to_string(line_no) +
                     ": expected 'timestamp path' (seconds, then a file), got '" + t + "'");
     }
-    entries.push_back({*us, dir / file});
-  }
-  std::stable_sort(entries.begin(), entries.end(),
-                   [](const ListEntry& a, const ListEntry& b) { return a.t_us < b.t_us; });
-  // A recording that lists files that are not there is truncated: say so once, with a count.
-  int missing = 0;
-  std::string first_missing;
-  for (const auto& e : entries) {
-    std::error_code ec;
-    if (!fs::is_regular_file(e.file, ec)) {
-      if (missing++ == 0) first_missing = e.file.string();
+    // A listed file that is not there means a truncated or moved recording. Each file is checked as
+    // its line is read and missing ones are only counted, so a list of a million missing files costs
+    // no memory before it is refused with one message.
+    fs::path path = dir / file;
+    ++listed;
+    if (!listing.Contains(path)) {
+      if (missing++ == 0) first_missing = path.string() + " (line " + std::to_string(line_no) + ")";
+      continue;
     }
+    if (missing == 0) entries.push_back({*us, std::move(path)});
   }
   if (missing > 0) {
-    throw IoError(list_path.string() + " lists " + std::to_string(entries.size()) + " files of which " +
+    throw IoError(list_path.string() + " lists " + std::to_string(listed) + " files of which " +
                   std::to_string(missing) + " do not exist (first: " + first_missing +
                   "); the recording is truncated or was moved");
   }
+  std::stable_sort(entries.begin(), entries.end(),
+                   [](const ListEntry& a, const ListEntry& b) { return a.t_us < b.t_us; });
   return entries;
 }
 

@@ -38,6 +38,7 @@
 #include <rosbag/exceptions.h>
 #include <rosbag/query.h>
 #include <rosbag/view.h>
+#include <roslz4/lz4s.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/CompressedImage.h>
 #include <sensor_msgs/Image.h>
@@ -196,10 +197,7 @@ cv::Mat DecodeColor(const sensor_msgs::Image& m, const std::string& where) {
 
 cv::Mat DecodeCompressed(const sensor_msgs::CompressedImage& m, const std::string& where) {
   if (m.data.empty()) throw IoError(where + ": empty CompressedImage");
-  const cv::Mat buffer(1, int(m.data.size()), CV_8UC1, const_cast<uint8_t*>(m.data.data()));
-  cv::Mat out = cv::imdecode(buffer, cv::IMREAD_COLOR);
-  if (out.empty()) throw IoError(where + ": cannot decode CompressedImage (format '" + m.format + "')");
-  return out;
+  return internal::DecodeCompressedBgr(m.data.data(), m.data.size(), where + ": CompressedImage (format '" + m.format + "')");
 }
 
 CameraIntrinsics IntrinsicsFromInfo(const sensor_msgs::CameraInfo& info, std::vector<std::string>* notes) {
@@ -243,6 +241,269 @@ struct TopicEntry {
   std::optional<BagMessage> first;
 };
 
+// ---- Checking a bag before rosbag_storage reads it (fuzzing, issue 10) ------------------------
+// rosbag_storage, and ros::Header::parse under it, trust the lengths inside a bag: a header field
+// running past its record, an index entry pointing outside its chunk or a message data vector
+// claiming 4 GB make them read out of bounds or allocate without limit. So a bag is only handed to
+// rosbag::Bag::open after CheckBagStructure() found every record, chunk and index entry in bounds
+// and consistent; otherwise its records are salvaged in file order (SalvagedBag, which parses with
+// ParseFields), and message bytes are checked by CheckMessageLengths() before deserialisation.
+
+using Fields = std::map<std::string, std::string>;
+
+uint32_t Le32(const uint8_t* p) {
+  return uint32_t(p[0]) | uint32_t(p[1]) << 8 | uint32_t(p[2]) << 16 | uint32_t(p[3]) << 24;
+}
+
+uint64_t Le64(const std::string& s) {
+  uint64_t v = 0;
+  for (size_t i = 0; i < 8; ++i) v |= uint64_t(uint8_t(s[i])) << (8 * i);
+  return v;
+}
+
+/// ros::Header::parse with bounds checks: length-prefixed "name=value" fields that fill exactly
+/// `size` bytes (ros::Header::parse reads past the buffer when a length is too large).
+bool ParseFields(const uint8_t* p, size_t size, Fields* out) {
+  out->clear();
+  size_t i = 0;
+  while (i < size) {
+    if (size - i < 4) return false;
+    const uint32_t len = Le32(p + i);
+    i += 4;
+    if (len > size - i || len > 1000000) return false;
+    const char* f = reinterpret_cast<const char*>(p + i);
+    const char* eq = static_cast<const char*>(std::memchr(f, '=', len));
+    if (!eq) return false;
+    const size_t n = size_t(eq - f);
+    (*out)[std::string(f, n)] = std::string(eq + 1, len - n - 1);
+    i += len;
+  }
+  return true;
+}
+
+/// A field of exactly `bytes` bytes (rosbag's fixed-size fields), or nullptr.
+const std::string* FixedField(const Fields& f, const std::string& name, size_t bytes) {
+  const auto it = f.find(name);
+  return it != f.end() && it->second.size() == bytes ? &it->second : nullptr;
+}
+
+int Op(const Fields& f) {
+  const std::string* op = FixedField(f, rosbag::OP_FIELD_NAME, 1);
+  return op ? uint8_t((*op)[0]) : -1;
+}
+
+/// Bytes by offset: a file (read piecewise, bags can be large) or a decompressed chunk in memory.
+class ByteSource {
+ public:
+  explicit ByteSource(const fs::path& path) : in_(std::make_unique<std::ifstream>(path, std::ios::binary)) {
+    std::error_code ec;
+    size_ = fs::file_size(path, ec);
+    if (ec || !*in_) size_ = 0;
+  }
+  ByteSource(const uint8_t* data, uint64_t size) : data_(data), size_(size) {}
+  uint64_t size() const { return size_; }
+  /// Bytes [offset, offset + n), or false when they are not all there.
+  bool Read(uint64_t offset, uint64_t n, std::vector<uint8_t>* out) const {
+    if (offset > size_ || n > size_ - offset) return false;
+    out->resize(size_t(n));
+    if (data_) {
+      if (n) std::memcpy(out->data(), data_ + offset, size_t(n));
+      return true;
+    }
+    in_->clear();
+    in_->seekg(std::streamoff(offset));
+    return bool(in_->read(reinterpret_cast<char*>(out->data()), std::streamsize(n)));
+  }
+
+ private:
+  std::unique_ptr<std::ifstream> in_;
+  const uint8_t* data_ = nullptr;
+  uint64_t size_ = 0;
+};
+
+struct Record {
+  uint64_t offset = 0;
+  Fields fields;
+  uint64_t data_offset = 0;
+  uint32_t data_length = 0;
+};
+
+/// The records in bytes [begin, end) of `src`; false (with `problem`) when one is cut off or damaged.
+bool WalkRecords(const ByteSource& src, uint64_t begin, uint64_t end, std::vector<Record>* out, std::string* problem) {
+  uint64_t at = begin;
+  std::vector<uint8_t> bytes;
+  while (at < end) {
+    Record r;
+    r.offset = at;
+    if (end - at < 4 || !src.Read(at, 4, &bytes)) break;
+    const uint32_t header_length = Le32(bytes.data());
+    if (end - at - 4 < uint64_t(header_length) + 4 || !src.Read(at + 4, uint64_t(header_length) + 4, &bytes) ||
+        !ParseFields(bytes.data(), header_length, &r.fields)) {
+      break;
+    }
+    r.data_length = Le32(bytes.data() + header_length);
+    r.data_offset = at + 8 + header_length;
+    if (end - r.data_offset < r.data_length) break;
+    out->push_back(std::move(r));
+    at = out->back().data_offset + out->back().data_length;
+  }
+  if (at == end) return true;
+  *problem = "truncated or damaged record at byte " + std::to_string(at);
+  return false;
+}
+
+/// Empty when rosbag_storage can safely open and read the bag in `file`, else what is wrong.
+std::string CheckBagStructure(const fs::path& path) {
+  const ByteSource file(path);
+  const std::string magic = "#ROSBAG V" + rosbag::VERSION + "\n";
+  std::vector<uint8_t> bytes;
+  if (!file.Read(0, magic.size(), &bytes) || std::memcmp(bytes.data(), magic.data(), magic.size()) != 0) {
+    return "not a ROS bag " + rosbag::VERSION;
+  }
+  std::vector<Record> records;
+  std::string problem;
+  if (!WalkRecords(file, magic.size(), file.size(), &records, &problem)) return problem;
+  if (records.empty() || Op(records[0].fields) != rosbag::OP_FILE_HEADER) return "no file header record";
+  const Fields& head = records[0].fields;
+  const std::string* index_pos = FixedField(head, rosbag::INDEX_POS_FIELD_NAME, 8);
+  const std::string* conn_count = FixedField(head, rosbag::CONNECTION_COUNT_FIELD_NAME, 4);
+  const std::string* chunk_count = FixedField(head, rosbag::CHUNK_COUNT_FIELD_NAME, 4);
+  if (!index_pos || !conn_count || !chunk_count) return "damaged file header record";
+  if (Le64(*index_pos) == 0) return "no index (the recording was not closed)";
+  std::map<uint64_t, size_t> by_offset;
+  for (size_t i = 0; i < records.size(); ++i) by_offset[records[i].offset] = i;
+  const auto index = by_offset.find(Le64(*index_pos));
+  if (index == by_offset.end()) return "the index position is not a record";
+  const uint32_t connections = Le32(reinterpret_cast<const uint8_t*>(conn_count->data()));
+  const uint32_t chunks = Le32(reinterpret_cast<const uint8_t*>(chunk_count->data()));
+  if (uint64_t(index->second) + connections + chunks > records.size()) return "the index is cut off";
+  const auto check_connection = [&](const Record& r, const ByteSource& src) {
+    Fields data;
+    return FixedField(r.fields, rosbag::CONNECTION_FIELD_NAME, 4) && r.fields.count(rosbag::TOPIC_FIELD_NAME) &&
+           src.Read(r.data_offset, r.data_length, &bytes) && ParseFields(bytes.data(), r.data_length, &data);
+  };
+  for (uint32_t i = 0; i < connections; ++i) {
+    const Record& r = records[index->second + i];
+    if (Op(r.fields) != rosbag::OP_CONNECTION || !check_connection(r, file)) return "damaged connection record in the index";
+  }
+  for (uint32_t i = 0; i < chunks; ++i) {
+    const Record& info = records[index->second + connections + i];
+    const std::string* ver = FixedField(info.fields, rosbag::VER_FIELD_NAME, 4);
+    const std::string* pos = FixedField(info.fields, rosbag::CHUNK_POS_FIELD_NAME, 8);
+    const std::string* count = FixedField(info.fields, rosbag::COUNT_FIELD_NAME, 4);
+    if (Op(info.fields) != rosbag::OP_CHUNK_INFO || !ver || !pos || !count ||
+        !FixedField(info.fields, rosbag::START_TIME_FIELD_NAME, 8) || !FixedField(info.fields, rosbag::END_TIME_FIELD_NAME, 8) ||
+        Le32(reinterpret_cast<const uint8_t*>(ver->data())) != rosbag::CHUNK_INFO_VERSION ||
+        uint64_t(Le32(reinterpret_cast<const uint8_t*>(count->data()))) * 8 != info.data_length) {
+      return "damaged chunk info record";
+    }
+    std::set<uint32_t> chunk_connections;
+    if (!file.Read(info.data_offset, info.data_length, &bytes)) return "damaged chunk info record";
+    for (uint32_t k = 0; k < info.data_length / 8; ++k) chunk_connections.insert(Le32(bytes.data() + 8 * k));
+    const auto chunk_at = by_offset.find(Le64(*pos));
+    if (chunk_at == by_offset.end() || chunk_at->second + chunk_connections.size() >= records.size()) {
+      return "a chunk info record points at no chunk";
+    }
+    const Record& chunk = records[chunk_at->second];
+    const std::string* compression = chunk.fields.count(rosbag::COMPRESSION_FIELD_NAME) ? &chunk.fields.at(rosbag::COMPRESSION_FIELD_NAME) : nullptr;
+    const std::string* size = FixedField(chunk.fields, rosbag::SIZE_FIELD_NAME, 4);
+    if (Op(chunk.fields) != rosbag::OP_CHUNK || !compression || !size) return "damaged chunk record";
+    const uint32_t plain_size = Le32(reinterpret_cast<const uint8_t*>(size->data()));
+    std::vector<uint8_t> plain;
+    if (*compression == rosbag::COMPRESSION_NONE) {
+      if (plain_size != chunk.data_length) return "chunk size does not match its data";
+      if (!file.Read(chunk.data_offset, chunk.data_length, &plain)) return "damaged chunk record";
+    } else if (*compression == rosbag::COMPRESSION_LZ4) {
+      // LZ4 expands at most about 255 times; anything more is a corrupt size, not a chunk.
+      if (plain_size > 255 * uint64_t(chunk.data_length) + 64 || plain_size > (1u << 30)) return "implausible chunk size";
+      std::vector<uint8_t> in;
+      if (!file.Read(chunk.data_offset, chunk.data_length, &in)) return "damaged chunk record";
+      plain.resize(plain_size);
+      unsigned int out_size = plain_size;
+      if (roslz4_buffToBuffDecompress(reinterpret_cast<char*>(in.data()), chunk.data_length,
+                                      reinterpret_cast<char*>(plain.data()), &out_size) != ROSLZ4_OK ||
+          out_size != plain_size) {
+        return "a chunk does not decompress";
+      }
+    } else {
+      return "chunk compression '" + *compression + "' is not supported (none or lz4)";
+    }
+    const ByteSource inner(plain.data(), plain.size());
+    std::vector<Record> inside;
+    if (!WalkRecords(inner, 0, plain.size(), &inside, &problem)) return problem + " inside a chunk";
+    std::set<uint64_t> messages;
+    for (const Record& r : inside) {
+      const int op = Op(r.fields);
+      if (op == rosbag::OP_MSG_DATA && FixedField(r.fields, rosbag::CONNECTION_FIELD_NAME, 4) &&
+          FixedField(r.fields, rosbag::TIME_FIELD_NAME, 8)) {
+        messages.insert(r.offset);
+      } else if (op != rosbag::OP_CONNECTION || !check_connection(r, inner)) {
+        return "damaged record inside a chunk";
+      }
+    }
+    // rosbag reads one index record per connection right after the chunk.
+    for (size_t k = 1; k <= chunk_connections.size(); ++k) {
+      const Record& idx = records[chunk_at->second + k];
+      const std::string* iver = FixedField(idx.fields, rosbag::VER_FIELD_NAME, 4);
+      const std::string* icount = FixedField(idx.fields, rosbag::COUNT_FIELD_NAME, 4);
+      if (Op(idx.fields) != rosbag::OP_INDEX_DATA || !iver || !icount || !FixedField(idx.fields, rosbag::CONNECTION_FIELD_NAME, 4) ||
+          Le32(reinterpret_cast<const uint8_t*>(iver->data())) != rosbag::INDEX_VERSION ||
+          uint64_t(Le32(reinterpret_cast<const uint8_t*>(icount->data()))) * 12 != idx.data_length ||
+          !file.Read(idx.data_offset, idx.data_length, &bytes)) {
+        return "damaged index record after a chunk";
+      }
+      for (uint32_t e = 0; e < idx.data_length / 12; ++e) {
+        if (!messages.count(Le32(bytes.data() + 12 * e + 8))) return "an index entry points at no message";
+      }
+    }
+  }
+  return "";
+}
+
+/// Checks that the serialised message's strings and arrays fit in its bytes, so that
+/// ros::serialization (which sizes a vector before checking the stream) cannot allocate more than
+/// the message holds. Covers the types read here; false when a length runs past the end.
+class LengthWalker {
+ public:
+  LengthWalker(const uint8_t* p, size_t n) : p_(p), n_(n) {}
+  bool Skip(size_t bytes) {
+    if (n_ - at_ < bytes) return ok_ = false;
+    at_ += bytes;
+    return true;
+  }
+  bool Array(size_t element_bytes) {  // uint32 count, then count elements (strings: element 1 byte)
+    if (!ok_ || n_ - at_ < 4) return ok_ = false;
+    const uint64_t count = Le32(p_ + at_);
+    at_ += 4;
+    if (count * element_bytes > n_ - at_) return ok_ = false;
+    at_ += size_t(count * element_bytes);
+    return true;
+  }
+  void Header() {
+    Skip(12);  // seq, stamp
+    Array(1);  // frame_id
+  }
+  bool ok() const { return ok_; }
+
+ private:
+  const uint8_t* p_;
+  size_t n_, at_ = 0;
+  bool ok_ = true;
+};
+
+bool CheckMessageLengths(const std::string& datatype, const uint8_t* p, size_t n) {
+  LengthWalker w(p, n);
+  w.Header();
+  if (datatype == "sensor_msgs/Image") {
+    w.Skip(8), w.Array(1), w.Skip(5), w.Array(1);  // height width, encoding, is_bigendian step, data
+  } else if (datatype == "sensor_msgs/CompressedImage") {
+    w.Array(1), w.Array(1);  // format, data
+  } else if (datatype == "sensor_msgs/CameraInfo") {
+    w.Skip(8), w.Array(1), w.Array(8);  // height width, distortion_model, D (the rest is fixed-size)
+  }
+  return w.ok();
+}
+
 /// The records of a bag read in file order, for bags rosbag cannot open (no index).
 class SalvagedBag {
  public:
@@ -278,6 +539,9 @@ class SalvagedBag {
   boost::shared_ptr<T> Instantiate(uint64_t offset, uint32_t length) const {
     std::vector<uint8_t> bytes(length);
     if (!ReadAt(offset, bytes.data(), length)) throw IoError("cannot read message bytes");
+    if (!CheckMessageLengths(ros::message_traits::datatype<T>(), bytes.data(), bytes.size())) {
+      throw IoError("a length inside the message runs past its " + std::to_string(length) + " bytes");
+    }
     auto msg = boost::make_shared<T>();
     ros::serialization::IStream stream(bytes.data(), length);
     ros::serialization::deserialize(stream, *msg);
@@ -318,10 +582,7 @@ class SalvagedBag {
     if (offset + 4 > end || !ReadU32(offset, &header_length) || offset + 4 + header_length + 4 > end) return false;
     std::vector<uint8_t> bytes(header_length);
     if (!ReadAt(offset + 4, bytes.data(), header_length)) return false;
-    ros::Header header;
-    std::string error;
-    if (!header.parse(bytes.data(), header_length, error)) return false;
-    *fields = *header.getValues();
+    if (!ParseFields(bytes.data(), header_length, fields)) return false;
     if (!ReadU32(offset + 4 + header_length, data_length)) return false;
     *data_offset = offset + 4 + header_length + 4;
     return true;
@@ -361,17 +622,16 @@ class SalvagedBag {
         Connection c;
         c.topic = Field(fields, rosbag::TOPIC_FIELD_NAME);
         std::vector<uint8_t> data(data_length);
-        ros::Header header;
-        std::string error;
-        if (!ReadAt(data_offset, data.data(), data_length) || !header.parse(data.data(), data_length, error)) {
+        Fields connection;
+        if (!ReadAt(data_offset, data.data(), data_length) || !ParseFields(data.data(), data_length, &connection)) {
           Fail(offset, "damaged connection record");
           return;
         }
-        c.datatype = Field(*header.getValues(), rosbag::TYPE_FIELD_NAME);
+        c.datatype = Field(connection, rosbag::TYPE_FIELD_NAME);
         connections_[U32(Field(fields, rosbag::CONNECTION_FIELD_NAME))] = c;
       } else if (code == rosbag::OP_MSG_DATA) {
         const std::string t = Field(fields, rosbag::TIME_FIELD_NAME);
-        const int64_t time_us = t.size() == 8 ? ToUs(ros::Time(U32(t.substr(0, 4)), U32(t.substr(4, 4)))) : 0;
+        const int64_t time_us = t.size() == 8 ? (int64_t(U32(t.substr(0, 4))) * 1'000'000 + int64_t(U32(t.substr(4, 4))) / 1000) : 0;
         messages_.push_back({U32(Field(fields, rosbag::CONNECTION_FIELD_NAME)), time_us, data_offset, data_length});
       }
       offset = data_offset + data_length;  // file header, index and chunk-info records are skipped
@@ -393,13 +653,21 @@ class BagSource final : public internal::BagReader {
   BagSource(const fs::path& path, const internal::BagReadOptions& options) : path_(path), options_(options) {
     std::error_code ec;
     if (!fs::is_regular_file(path, ec)) throw IoError("ROS bag " + path.string() + " does not exist");
-    try {
-      bag_ = std::make_unique<rosbag::Bag>();
-      bag_->open(path.string(), rosbag::bagmode::Read);
-    } catch (const rosbag::BagException& e) {
+    // rosbag_storage trusts the file's lengths and offsets: only a bag whose structure checks out
+    // is handed to it (see CheckBagStructure); any other is salvaged in file order.
+    std::string problem = CheckBagStructure(path);
+    if (problem.empty()) {
+      try {
+        bag_ = std::make_unique<rosbag::Bag>();
+        bag_->open(path.string(), rosbag::bagmode::Read);
+      } catch (const std::exception& e) {  // rosbag::BagException, and std::runtime_error from ros::Time
+        problem = e.what();
+      }
+    }
+    if (!problem.empty()) {
       bag_.reset();
       salvaged_ = std::make_unique<SalvagedBag>(path);  // throws when it is no bag at all
-      Warn(path.string() + ": rosbag cannot open it (" + e.what() +
+      Warn(path.string() + ": rosbag cannot open it (" + problem +
            "); reading the records in file order instead (the bag is probably truncated; "
            "`rosbag reindex` can repair it)");
     }
@@ -454,8 +722,26 @@ class BagSource final : public internal::BagReader {
   template <class T>
   boost::shared_ptr<T> Instantiate(const BagMessage& m) const {
     try {
-      boost::shared_ptr<T> msg = m.instance ? m.instance->instantiate<T>()
-                                            : salvaged_->Instantiate<T>(m.offset, m.length);
+      boost::shared_ptr<T> msg;
+      if (m.instance) {
+        // The bytes are checked before deserialisation (CheckMessageLengths), so they are copied
+        // out rather than handed to MessageInstance::instantiate.
+        const rosbag::MessageInstance& mi = *m.instance;
+        const std::string md5 = ros::message_traits::md5sum<T>();
+        if (mi.getMD5Sum() == md5 || mi.getMD5Sum() == "*") {
+          std::vector<uint8_t> bytes(mi.size());
+          ros::serialization::OStream out(bytes.data(), uint32_t(bytes.size()));
+          mi.write(out);
+          if (!CheckMessageLengths(ros::message_traits::datatype<T>(), bytes.data(), bytes.size())) {
+            throw IoError("a length inside the message runs past its " + std::to_string(bytes.size()) + " bytes");
+          }
+          msg = boost::make_shared<T>();
+          ros::serialization::IStream in(bytes.data(), uint32_t(bytes.size()));
+          ros::serialization::deserialize(in, *msg);
+        }
+      } else {
+        msg = salvaged_->Instantiate<T>(m.offset, m.length);
+      }
       if (!msg) throw IoError("message is not a " + m.datatype);
       return msg;
     } catch (const std::exception& e) {
@@ -480,7 +766,9 @@ class BagSource final : public internal::BagReader {
             t.first = BagMessage{mi.getTopic(), mi.getDataType(), ToUs(mi.getTime()), 0, std::make_shared<const rosbag::MessageInstance>(mi), 0, 0};
           }
         }
-      } catch (const rosbag::BagException& e) {
+      } catch (const IoError&) {
+        throw;
+      } catch (const std::exception& e) {  // rosbag::BagException, std::runtime_error from ros::Time
         throw IoError(path_.string() + ": cannot read the bag's index: " + e.what());
       }
     } else {
@@ -598,6 +886,15 @@ class BagSource final : public internal::BagReader {
     const TopicEntry& depth = topics_.at(depth_topic_);
     if (!depth.first) throw IoError(path_.string() + ": depth topic " + depth_topic_ + " has no messages");
     const auto first_depth = Instantiate<sensor_msgs::Image>(*depth.first);
+    // Sizes come from the message fields; a corrupt one would overflow cv::Size::area() (int).
+    constexpr uint32_t kMaxSide = 1u << 15;
+    const auto check_size = [&](uint32_t width, uint32_t height, const BagMessage& m) {
+      if (width > kMaxSide || height > kMaxSide) {
+        throw IoError(Where(m) + ": image size " + std::to_string(width) + "x" + std::to_string(height) +
+                      " is implausible (sides up to " + std::to_string(kMaxSide) + ")");
+      }
+    };
+    check_size(first_depth->width, first_depth->height, *depth.first);
     const cv::Size depth_size(int(first_depth->width), int(first_depth->height));
     cv::Size color_size;
     if (!color_topic_.empty() && topics_.at(color_topic_).first) {
@@ -606,6 +903,7 @@ class BagSource final : public internal::BagReader {
         color_size = DecodeCompressed(*Instantiate<sensor_msgs::CompressedImage>(m), Where(m)).size();
       } else {
         const auto c = Instantiate<sensor_msgs::Image>(m);
+        check_size(c->width, c->height, m);
         color_size = cv::Size(int(c->width), int(c->height));
       }
     }

@@ -45,6 +45,11 @@ class BagReader {
   std::vector<std::string> warnings_;
 };
 
+/// A compressed image (PNG, JPEG, ...) decoded to 8-bit BGR through DecodeImage (image_io.h), so its
+/// header is checked against the size limits first. Defined in rosbag_source.cpp (C++20).
+/// \throws IoError.
+cv::Mat DecodeCompressedBgr(const uint8_t* data, size_t size, const std::string& where);
+
 /// Defined only when RGBDHAND_HAVE_ROSBAG. \throws IoError.
 std::unique_ptr<BagReader> OpenBagReader(const std::filesystem::path& path, const BagReadOptions& options);
 

@@ -3,11 +3,34 @@
 
 #include <utility>
 
+#include <opencv2/imgproc.hpp>
+
 #include "io/rosbag_impl.h"
 #include "rgbdhand/error.h"
 #include "rgbdhand/frame_source.h"
+#include "rgbdhand/image_io.h"
 
 namespace rgbdhand {
+
+namespace internal {
+
+cv::Mat DecodeCompressedBgr(const uint8_t* data, size_t size, const std::string& where) {
+  cv::Mat image = DecodeImage({data, size}, where);
+  if (image.depth() == CV_16U) image.convertTo(image, CV_8U, 1.0 / 256);  // as cv::IMREAD_COLOR does
+  if (image.depth() != CV_8U) throw IoError(where + ": a compressed colour image must be 8 or 16 bits per channel");
+  cv::Mat bgr;
+  if (image.channels() == 3) return image;
+  if (image.channels() == 1) {
+    cv::cvtColor(image, bgr, cv::COLOR_GRAY2BGR);
+  } else if (image.channels() == 4) {
+    cv::cvtColor(image, bgr, cv::COLOR_BGRA2BGR);
+  } else {
+    throw IoError(where + ": a compressed colour image with " + std::to_string(image.channels()) + " channels");
+  }
+  return bgr;
+}
+
+}  // namespace internal
 
 #if RGBDHAND_HAVE_ROSBAG
 

@@ -7,6 +7,8 @@
 #include <opencv2/objdetect.hpp>
 
 #include "io/csv.h"
+#include "io/file_storage_check.h"
+#include "skin/skin_internal.h"
 #include "rgbdhand/error.h"
 #include "rgbdhand/image_io.h"
 #include "rgbdhand/skin_io.h"
@@ -51,9 +53,7 @@ std::vector<SkinManifestEntry> ReadSkinManifest(const fs::path& manifest) {
 SkinTrainingImage ReadSkinExample(const SkinManifestEntry& entry) {
   SkinTrainingImage ex;
   ex.bgr = ReadColorImage(entry.image);
-  if (!fs::exists(entry.mask)) throw IoError("skin mask " + entry.mask.string() + ": no such file");
-  cv::Mat mask = cv::imread(entry.mask.string(), cv::IMREAD_UNCHANGED);
-  if (mask.empty()) throw IoError("skin mask " + entry.mask.string() + ": cannot decode as an image");
+  cv::Mat mask = ReadImage(entry.mask, "skin mask");  // size limits checked before decoding
   if (mask.depth() != CV_8U) throw IoError("skin mask " + entry.mask.string() + ": must be 8-bit");
   if (mask.channels() == 3) cv::cvtColor(mask, mask, cv::COLOR_BGR2GRAY);
   else if (mask.channels() == 4) cv::cvtColor(mask, mask, cv::COLOR_BGRA2GRAY);
@@ -90,15 +90,45 @@ void SaveSkinModel(const fs::path& path, const SkinModel& model) {
   });
 }
 
-SkinModel LoadSkinModel(const fs::path& path) {
-  const std::string text = ReadTextFile(path);
-  cv::FileStorage fs;
-  try {
-    fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY);
-  } catch (const cv::Exception& e) {
-    throw IoError("skin model " + path.string() + ": not a YAML/XML model file (" + e.err + ")");
+namespace {
+
+/// Empty when the trees read by cv::ml::RTrees::read are consistent enough to predict with; else
+/// what is wrong. read() checks little, and predict() follows node and split indices blindly
+/// (fuzzing, issue 10: a corrupt forest crashed SkinDetector::Detect).
+std::string ForestProblem(const cv::ml::RTrees& forest) {
+  if (!forest.isTrained()) return "";  // Validate() reports it
+  if (forest.getVarCount() != internal::kForestFeatureCount) {
+    return "it takes " + std::to_string(forest.getVarCount()) + " features, the detector computes " +
+           std::to_string(internal::kForestFeatureCount);
   }
-  if (!fs.isOpened()) throw IoError("skin model " + path.string() + ": not a YAML/XML model file");
+  const std::vector<cv::ml::DTrees::Node>& nodes = forest.getNodes();
+  const std::vector<cv::ml::DTrees::Split>& splits = forest.getSplits();
+  const int n = static_cast<int>(nodes.size()), ns = static_cast<int>(splits.size());
+  const std::vector<int>& roots = forest.getRoots();
+  if (roots.empty()) return "no trees";
+  for (int r : roots) {
+    if (r < 0 || r >= n) return "a tree root outside the nodes";
+  }
+  for (int i = 0; i < n; ++i) {
+    const cv::ml::DTrees::Node& nd = nodes[static_cast<size_t>(i)];
+    if (nd.split < 0) continue;  // a leaf
+    if (nd.split >= ns || nd.left <= i || nd.left >= n || nd.right <= i || nd.right >= n) {
+      return "node " + std::to_string(i) + " has bad children or split";
+    }
+  }
+  for (int i = 0; i < ns; ++i) {
+    const cv::ml::DTrees::Split& sp = splits[static_cast<size_t>(i)];
+    // (subsetOfs is not checked: it only means something for categorical variables, and ours are ordered.)
+    if (sp.varIdx < 0 || sp.varIdx >= internal::kForestFeatureCount || sp.next >= ns) {
+      return "split " + std::to_string(i) + " is malformed (variable " + std::to_string(sp.varIdx) + ", next " +
+             std::to_string(sp.next) + ")";
+    }
+  }
+  return "";
+}
+
+/// The fields of an opened model file. \throws IoError, or cv::Exception on a malformed field.
+SkinModel ReadSkinModel(const cv::FileStorage& fs, const fs::path& path) {
   std::string kind;
   if (!fs["kind"].empty() && fs["kind"].isString()) fs["kind"] >> kind;
   if (kind != kModelKind) {
@@ -124,17 +154,60 @@ SkinModel LoadSkinModel(const fs::path& path) {
   if (m.method == SkinMethod::kForest) {
     const cv::FileNode node = fs["forest"];
     if (node.empty()) throw IoError("skin model " + path.string() + ": forest model without a 'forest' node");
+    // rgbdhand trains on ordered features only. A categorical variable (var_type 1) makes predict()
+    // look up a category map that the file may not have (fuzzing, issue 10: an OpenCV assertion in
+    // SkinDetector::Detect).
+    const cv::FileNode types = node["var_type"];
+    if (types.isSeq()) {
+      for (const cv::FileNode& t : types) {
+        if (!t.isInt() || static_cast<int>(t) != 0) {
+          throw IoError("skin model " + path.string() + ": the forest has a categorical or malformed variable type "
+                        "(rgbdhand trains ordered features only)");
+        }
+      }
+    }
     m.forest = cv::ml::RTrees::create();
     try {
       m.forest->read(node);
     } catch (const cv::Exception& e) {
       throw IoError("skin model " + path.string() + ": unreadable forest (" + e.err + ")");
     }
+    if (const std::string problem = ForestProblem(*m.forest); !problem.empty()) {
+      throw IoError("skin model " + path.string() + ": inconsistent forest (" + problem + ")");
+    }
   }
   const std::vector<std::string> problems = m.Validate();
   if (!problems.empty()) throw IoError("skin model " + path.string() + ": incomplete or corrupt (" + problems.front() + ")");
   return m;
 }
+
+}  // namespace
+
+SkinModel LoadSkinModel(const fs::path& path) {
+  const std::string text = ReadTextFile(path);
+  if (const std::string problem = internal::FileStorageTextProblem(text); !problem.empty()) {
+    throw IoError("skin model " + path.string() + ": not a YAML/JSON model file (" + problem + ")");
+  }
+  cv::FileStorage fs;
+  try {
+    fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY);
+  } catch (const cv::Exception& e) {
+    throw IoError("skin model " + path.string() + ": not a YAML/XML model file (" + e.err + ")");
+  } catch (const std::exception& e) {
+    // OpenCV's parsers also throw std::length_error and the like on malformed text (fuzzing, issue 10).
+    throw IoError("skin model " + path.string() + ": not a YAML/XML model file (" + e.what() + ")");
+  }
+  if (!fs.isOpened()) throw IoError("skin model " + path.string() + ": not a YAML/XML model file");
+  try {
+    return ReadSkinModel(fs, path);
+  } catch (const Error&) {
+    throw;
+  } catch (const cv::Exception& e) {
+    // A field of the wrong shape (a matrix whose data does not match rows x cols, ...).
+    throw IoError("skin model " + path.string() + ": malformed (" + e.err + ")");
+  }
+}
+
 
 std::vector<std::string> FaceSampleParams::Validate() const {
   std::vector<std::string> out;

@@ -196,7 +196,9 @@ struct HandTracker::Impl {
     std::vector<std::pair<std::string, double>> sums;
     for (const auto& [label, w] : t.window) {
       if (label.empty()) continue;
-      auto it = std::find_if(sums.begin(), sums.end(), [&](const auto& s) { return s.first == label; });
+      // By reference to a plain variable: clang 14 cannot capture a structured binding (C++20 P1091).
+      const std::string& name = label;
+      auto it = std::find_if(sums.begin(), sums.end(), [&name](const auto& s) { return s.first == name; });
       if (it == sums.end()) {
         sums.emplace_back(label, 0);
         it = sums.end() - 1;
