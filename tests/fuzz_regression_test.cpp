@@ -215,14 +215,34 @@ void SetLe32(std::string& b, size_t at, uint32_t v) {
   for (int i = 0; i < 4; ++i) b[at + i] = char((v >> (8 * i)) & 0xff);
 }
 
+/// Opens a bag and reads it to the end: (frames read, whether a warning contained `warning`).
+std::pair<int, bool> ReadWholeBag(const fs::path& path, const std::string& warning) {
+  auto source = OpenBagSource(path);
+  bool warned = false;
+  for (const std::string& w : source->TakeWarnings()) warned = warned || w.find(warning) != std::string::npos;
+  int frames = 0;
+  while (source->Next()) ++frames;
+  return {frames, warned};
+}
+
+/// Byte offset of the first entry of the first index data record of a bag WriteBag wrote. The
+/// record's header is conn, count, op=\x04, ver (rosbag writes the fields sorted), 47 bytes; its
+/// data are entries of time (8 bytes: seconds, nanoseconds) + offset (4).
+size_t FirstIndexEntry(const std::string& bag) {
+  const size_t op = bag.find(std::string("op=\x04", 4));
+  EXPECT_NE(op, std::string::npos);
+  const size_t header_start = op - 4 - (4 + 9) - (4 + 10) - 4;
+  EXPECT_EQ(Le32At(bag, header_start), 47u);
+  EXPECT_EQ(Le32At(bag, header_start + 4 + 47) % 12, 0u);
+  return header_start + 4 + 47 + 4;
+}
+
 // The structure check must accept what WriteBag writes: rosbag opens it, no salvage warning.
 TEST(FuzzRegression, RosbagCheckAcceptsWrittenBags) {
   test::TempDir dir;
   SmallBag(dir);
-  auto source = OpenBagSource(dir / "good.bag");
-  for (const std::string& w : source->TakeWarnings()) EXPECT_THAT(w, ::testing::Not(HasSubstr("cannot open")));
-  int frames = 0;
-  while (source->Next()) ++frames;
+  const auto [frames, warned] = ReadWholeBag(dir / "good.bag", "cannot open");
+  EXPECT_FALSE(warned);
   EXPECT_EQ(frames, 2);
 }
 
@@ -250,22 +270,9 @@ TEST(FuzzRegression, RosbagHeaderFieldPastRecord) {
 TEST(FuzzRegression, RosbagIndexEntryOutsideChunk) {
   test::TempDir dir;
   std::string bag = SmallBag(dir);
-  // An index data record's header is conn, count, op=\x04, ver (rosbag writes the fields sorted), 47
-  // bytes; its data are entries of time (8 bytes) + offset (4). Break the first entry's offset.
-  const size_t op = bag.find(std::string("op=\x04", 4));
-  ASSERT_NE(op, std::string::npos);
-  const size_t header_start = op - 4 - (4 + 9) - (4 + 10) - 4;
-  ASSERT_EQ(Le32At(bag, header_start), 47u);
-  const size_t data_at = header_start + 4 + 47 + 4;
-  ASSERT_EQ(Le32At(bag, header_start + 4 + 47) % 12, 0u);
-  SetLe32(bag, data_at + 8, 0xfffffff0u);
-  const fs::path path = WriteInput(dir, "bad_index.bag", bag);
-  auto source = OpenBagSource(path);
-  bool warned = false;
-  for (const std::string& w : source->TakeWarnings()) warned = warned || w.find("index entry points at no message") != std::string::npos;
+  SetLe32(bag, FirstIndexEntry(bag) + 8, 0xfffffff0u);  // the first entry's offset
+  const auto [frames, warned] = ReadWholeBag(WriteInput(dir, "bad_index.bag", bag), "index entry points at no message");
   EXPECT_TRUE(warned);
-  int frames = 0;
-  while (source->Next()) ++frames;
   EXPECT_EQ(frames, 2);
 }
 
@@ -275,22 +282,13 @@ TEST(FuzzRegression, RosbagIndexEntryOutsideChunk) {
 TEST(FuzzRegression, RosbagTimeOutOfRange) {
   test::TempDir dir;
   std::string bag = SmallBag(dir);
-  const size_t op = bag.find(std::string("op=\x04", 4));
-  ASSERT_NE(op, std::string::npos);
-  const size_t header_start = op - 4 - (4 + 9) - (4 + 10) - 4;
-  ASSERT_EQ(Le32At(bag, header_start), 47u);
-  const size_t data_at = header_start + 4 + 47 + 4;
-  SetLe32(bag, data_at, 0xffffffffu);      // seconds
-  SetLe32(bag, data_at + 4, 0xffffffffu);  // nanoseconds
-  const fs::path path = WriteInput(dir, "bad_time.bag", bag);
-  std::unique_ptr<FrameSource> source;
-  ASSERT_NO_THROW(source = OpenBagSource(path));
-  bool warned = false;
-  for (const std::string& w : source->TakeWarnings()) warned = warned || w.find("rosbag cannot open it") != std::string::npos;
-  EXPECT_TRUE(warned);
-  int frames = 0;
-  EXPECT_NO_THROW(while (source->Next()) ++frames);
-  EXPECT_EQ(frames, 2);
+  const size_t entry = FirstIndexEntry(bag);
+  SetLe32(bag, entry, 0xffffffffu);      // seconds
+  SetLe32(bag, entry + 4, 0xffffffffu);  // nanoseconds
+  std::pair<int, bool> result;
+  ASSERT_NO_THROW(result = ReadWholeBag(WriteInput(dir, "bad_time.bag", bag), "rosbag cannot open it"));
+  EXPECT_TRUE(result.second);
+  EXPECT_EQ(result.first, 2);
 }
 
 // fuzz_pipeline_config: a map used as a key ("{ed: 1}: 2") threw YAML::TypedBadConversion out of
