@@ -314,6 +314,16 @@ TEST(FuzzRegression, CalibrationDashKeyHang) {
   ExpectError<IoError>([&] { ReadCalibration(path); }, {"calibration.yml", "line 4", "expected 'key: value'"});
 }
 
+// fuzz_model: bins: 2000000 overflowed bins^3 (int) in SkinModel::Validate (UBSan). Now 64-bit, and
+// the model is refused for its bins.
+TEST(FuzzRegression, SkinModelBinsCubeOverflow) {
+  test::TempDir dir;
+  const fs::path path = WriteInput(dir, "skin.yml",
+                                   "%YAML:1.0\n---\nkind: rgbdhand-skin-model\nversion: 1\nmethod: histogram\n"
+                                   "bins: 2000000\ntheta: 1.\n");
+  ExpectError<IoError>([&] { LoadSkinModel(path); }, {"skin.yml", "bins must be in 2..256"});
+}
+
 // fuzz_model: a forest whose var_type marks a feature categorical, with no category map, hit an
 // OpenCV assertion (cmap != NULL) in SkinDetector::Detect. Such forests are refused on load. The
 // input is the fuzzer's, kept in fuzz/regressions (its first byte selects the skin model reader).
