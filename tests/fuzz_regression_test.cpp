@@ -314,14 +314,18 @@ TEST(FuzzRegression, CalibrationDashKeyHang) {
   ExpectError<IoError>([&] { ReadCalibration(path); }, {"calibration.yml", "line 4", "expected 'key: value'"});
 }
 
-// fuzz_model: bins: 2000000 overflowed bins^3 (int) in SkinModel::Validate (UBSan). Now 64-bit, and
-// the model is refused for its bins.
+// fuzz_model: bins: 2000000 overflowed bins^3 (int) in SkinModel::Validate (UBSan), and bins near
+// 2^31 overflow even in 64 bits. Now only a valid bin count is cubed, and the model is refused.
 TEST(FuzzRegression, SkinModelBinsCubeOverflow) {
   test::TempDir dir;
   const fs::path path = WriteInput(dir, "skin.yml",
                                    "%YAML:1.0\n---\nkind: rgbdhand-skin-model\nversion: 1\nmethod: histogram\n"
                                    "bins: 2000000\ntheta: 1.\n");
   ExpectError<IoError>([&] { LoadSkinModel(path); }, {"skin.yml", "bins must be in 2..256"});
+  const fs::path huge = WriteInput(dir, "huge.yml",
+                                   "%YAML:1.0\n---\nkind: rgbdhand-skin-model\nversion: 1\nmethod: histogram\n"
+                                   "bins: 2147483647\ntheta: 1.\n");
+  ExpectError<IoError>([&] { LoadSkinModel(huge); }, {"huge.yml", "bins must be in 2..256"});
 }
 
 // fuzz_model: a forest whose var_type marks a feature categorical, with no category map, hit an

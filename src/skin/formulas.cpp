@@ -145,7 +145,8 @@ std::vector<std::string> SkinModel::Validate() const {
     out.push_back("a skin model's method must be histogram or forest (got " + ToString(method) + ")");
   }
   if (bins < 2 || bins > 256) out.push_back("bins must be in 2..256");
-  const int64_t n = int64_t{bins} * bins * bins;  // 64-bit: a corrupt file's bins must not overflow (fuzzing)
+  // Only a valid bin count is cubed: a corrupt file's bins must not overflow (fuzzing).
+  const int64_t n = bins >= 2 && bins <= 256 ? int64_t{bins} * bins * bins : -1;
   for (const cv::Mat* m : {&skin_prob, &nonskin_prob}) {
     if (m->type() != CV_32FC1 || static_cast<int64_t>(m->total()) != n) {
       out.push_back("histogram tables must be CV_32F with bins^3 entries");
