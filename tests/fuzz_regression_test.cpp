@@ -314,6 +314,16 @@ TEST(FuzzRegression, CalibrationDashKeyHang) {
   ExpectError<IoError>([&] { ReadCalibration(path); }, {"calibration.yml", "line 4", "expected 'key: value'"});
 }
 
+// fuzz_model: a skin forest marked as a classifier (is_classifier: 5) made OpenCV's RTrees::predict
+// dereference class labels the file does not have (SEGV in SkinDetector::Detect). Refused on load.
+TEST(FuzzRegression, SkinForestMarkedClassifier) {
+  test::TempDir dir;
+  std::string bytes =
+      ReadBytes(fs::path(RGBDHAND_FUZZ_REGRESSIONS_DIR) / "fuzz_model" / "skin_forest_marked_classifier").substr(1);
+  ASSERT_NE(bytes.find("is_classifier: 5"), std::string::npos);
+  ExpectError<IoError>([&] { LoadSkinModel(WriteInput(dir, "forest.yml", bytes)); }, {"forest.yml", "regression forest"});
+}
+
 // fuzz_model: bins: 2000000 overflowed bins^3 (int) in SkinModel::Validate (UBSan), and bins near
 // 2^31 overflow even in 64 bits. Now only a valid bin count is cubed, and the model is refused.
 TEST(FuzzRegression, SkinModelBinsCubeOverflow) {

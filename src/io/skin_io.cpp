@@ -157,6 +157,12 @@ SkinModel ReadSkinModel(const cv::FileStorage& fs, const fs::path& path) {
     // rgbdhand trains on ordered features only. A categorical variable (var_type 1) makes predict()
     // look up a category map that the file may not have (fuzzing, issue 10: an OpenCV assertion in
     // SkinDetector::Detect).
+    // The forest is a regression forest (skin probability): a classifier flag makes predict() look up
+    // class labels the file does not have (fuzzing: a SEGV inside OpenCV's RTrees::predict).
+    const cv::FileNode classifier = node["is_classifier"];
+    if (!classifier.empty() && (!classifier.isInt() || static_cast<int>(classifier) != 0)) {
+      throw IoError("skin model " + path.string() + ": the forest must be a regression forest (is_classifier: 0)");
+    }
     const cv::FileNode types = node["var_type"];
     if (types.isSeq()) {
       for (const cv::FileNode& t : types) {
