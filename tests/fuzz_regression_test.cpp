@@ -324,6 +324,16 @@ TEST(FuzzRegression, SkinForestMarkedClassifier) {
   ExpectError<IoError>([&] { LoadSkinModel(WriteInput(dir, "forest.yml", bytes)); }, {"forest.yml", "regression forest"});
 }
 
+// fuzz_model: a forest in OpenCV's older format 2 without its var_type list crashed inside
+// RTrees::read (SEGV). Only format 3 with var_type is handed to OpenCV.
+TEST(FuzzRegression, SkinForestOldFormatWithoutVarType) {
+  test::TempDir dir;
+  std::string bytes =
+      ReadBytes(fs::path(RGBDHAND_FUZZ_REGRESSIONS_DIR) / "fuzz_model" / "skin_forest_format2_read_segv").substr(1);
+  ASSERT_NE(bytes.find("format: 2"), std::string::npos);
+  ExpectError<IoError>([&] { LoadSkinModel(WriteInput(dir, "forest.yml", bytes)); }, {"forest.yml", "format 3"});
+}
+
 // fuzz_model: bins: 2000000 overflowed bins^3 (int) in SkinModel::Validate (UBSan), and bins near
 // 2^31 overflow even in 64 bits. Now only a valid bin count is cubed, and the model is refused.
 TEST(FuzzRegression, SkinModelBinsCubeOverflow) {

@@ -159,6 +159,12 @@ SkinModel ReadSkinModel(const cv::FileStorage& fs, const fs::path& path) {
     // SkinDetector::Detect).
     // The forest is a regression forest (skin probability): a classifier flag makes predict() look up
     // class labels the file does not have (fuzzing: a SEGV inside OpenCV's RTrees::predict).
+    // Only the current format (3, what RTrees::write writes) with its variable types: OpenCV's
+    // reader of older formats dereferenced missing fields (fuzzing: a SEGV inside RTrees::read).
+    const cv::FileNode format = node["format"];
+    if (format.empty() || !format.isInt() || static_cast<int>(format) != 3 || !node["var_type"].isSeq()) {
+      throw IoError("skin model " + path.string() + ": the forest must be in OpenCV's format 3 with its var_type list");
+    }
     const cv::FileNode classifier = node["is_classifier"];
     if (!classifier.empty() && (!classifier.isInt() || static_cast<int>(classifier) != 0)) {
       throw IoError("skin model " + path.string() + ": the forest must be a regression forest (is_classifier: 0)");
