@@ -59,12 +59,14 @@ add_library(rgbdhand
   src/kinect.cpp
   src/error.cpp
   src/pairing.cpp
+  src/object_category.cpp
   # synth: src/synth/*.cpp files, listed one per line (issue 3)
   src/synth/geometry.cpp
   src/synth/render.cpp
   src/synth/hand_model.cpp
   src/synth/person.cpp
   src/synth/sequence.cpp
+  src/synth/objects.cpp
   # skin: src/skin/*.cpp files, one per line (issue 4)
   src/skin/formulas.cpp
   src/skin/detector.cpp
@@ -85,6 +87,10 @@ add_library(rgbdhand
   src/gesture/tree.cpp
   src/gesture/classifier.cpp
   # tracking: hand tracking (issue 8)
+  # objects: src/objects/*.cpp files, one per line (issue 9)
+  src/objects/segment.cpp
+  src/objects/features.cpp
+  src/objects/classifier.cpp
   src/tracking/tracker.cpp
   src/tracking/tracking_eval.cpp
 )
@@ -94,6 +100,9 @@ add_library(rgbdhand::rgbdhand ALIAS rgbdhand)
 # Neither changes results: no fast-math reassociation.
 set_source_files_properties(src/registration.cpp src/depth.cpp PROPERTIES COMPILE_OPTIONS "-O3;-fno-trapping-math")
 set_source_files_properties(src/skin/detector.cpp src/skin/training.cpp PROPERTIES COMPILE_OPTIONS "-O3")  # skin (issue 4)
+# The segmentation's full-frame first pass (people, plane removal): its per-pixel loops vectorise at
+# -O3 (issue 8, throughput). Same IEEE arithmetic, so the same results.
+set_source_files_properties(src/segmentation/people.cpp PROPERTIES COMPILE_OPTIONS "-O3;-fno-trapping-math")
 target_include_directories(rgbdhand PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
@@ -123,6 +132,8 @@ add_library(rgbdhand_io
   src/io/hand_json.cpp
   # gestures: src/io/*.cpp for gesture models (issue 6)
   src/io/gesture_model_io.cpp
+  # objects: object model files (issue 9)
+  src/io/object_model_io.cpp
   # tracking: tracking JSON (issue 8)
   src/io/tracking_json.cpp
   # run: the pipeline, its YAML config, JSON lines and overlays (issue 8)
@@ -196,6 +207,56 @@ endforeach()
 # run: YAML configuration (issue 8)
 find_package(yaml-cpp CONFIG REQUIRED)
 target_link_libraries(rgbdhand_io PRIVATE yaml-cpp)
+
+# ---- reconstruct: optional Open3D component (issue 9, part 3; docs/reconstruct.md) -----------
+# rgbdhand_reconstruct (rgbdhand::reconstruct): a held object fused over a sequence into one model
+# with Open3D's ScalableTSDFVolume (OpenCV's kinfu is disabled in Debian's build). Built when
+# find_package(Open3D CONFIG) finds libopen3d-dev (RGBDHAND_WITH_OPEN3D=AUTO), required with ON,
+# left out with OFF. Only src/reconstruct/object_fusion.cpp sees Open3D's headers; they come in
+# through the imported target, i.e. as SYSTEM includes, so our -Werror never fires on them. Like the
+# optional inputs above, the installed package links Open3D (and fmt, which its headers use) by
+# absolute path, so rgbdhandConfig.cmake needs no find_dependency(Open3D). Users of the library
+# (the CLI, its tests) get RGBDHAND_HAVE_OPEN3D=1 on their own targets, where they link it.
+set(RGBDHAND_WITH_OPEN3D AUTO CACHE STRING "Object fusion (rgbdhand reconstruct) through Open3D (libopen3d-dev): AUTO, ON or OFF")
+set_property(CACHE RGBDHAND_WITH_OPEN3D PROPERTY STRINGS AUTO ON OFF)
+if(NOT RGBDHAND_WITH_OPEN3D STREQUAL "OFF")
+  find_package(Open3D CONFIG QUIET)
+endif()
+if(Open3D_FOUND AND TARGET Open3D::Open3D)
+  add_library(rgbdhand_reconstruct src/reconstruct/object_fusion.cpp)
+  add_library(rgbdhand::reconstruct ALIAS rgbdhand_reconstruct)
+  set_target_properties(rgbdhand_reconstruct PROPERTIES EXPORT_NAME reconstruct POSITION_INDEPENDENT_CODE ON)
+  target_include_directories(rgbdhand_reconstruct PUBLIC
+    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+    PRIVATE ${PROJECT_SOURCE_DIR}/src)
+  target_include_directories(rgbdhand_reconstruct SYSTEM PRIVATE ${Open3D_INCLUDE_DIRS})
+  get_target_property(_rgbdhand_open3d_lib Open3D::Open3D LOCATION)
+  set(_rgbdhand_open3d_libs ${_rgbdhand_open3d_lib})
+  if(TARGET fmt::fmt)
+    get_target_property(_rgbdhand_fmt_type fmt::fmt TYPE)
+    if(NOT _rgbdhand_fmt_type STREQUAL "INTERFACE_LIBRARY")
+      get_target_property(_rgbdhand_fmt_lib fmt::fmt LOCATION)
+      list(APPEND _rgbdhand_open3d_libs ${_rgbdhand_fmt_lib})
+    endif()
+  endif()
+  target_link_libraries(rgbdhand_reconstruct
+    PUBLIC rgbdhand
+    PRIVATE rgbdhand_io Eigen3::Eigen $<BUILD_INTERFACE:Open3D::Open3D>)
+  foreach(_rgbdhand_lib IN LISTS _rgbdhand_open3d_libs)
+    target_link_libraries(rgbdhand_reconstruct INTERFACE $<INSTALL_INTERFACE:${_rgbdhand_lib}>)
+  endforeach()
+  rgbdhand_warnings(rgbdhand_reconstruct)
+  install(TARGETS rgbdhand_reconstruct EXPORT rgbdhandTargets
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+    LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  message(STATUS "rgbdhand: object fusion (reconstruct): yes (Open3D ${Open3D_VERSION})")
+elseif(RGBDHAND_WITH_OPEN3D STREQUAL "ON")
+  message(FATAL_ERROR "RGBDHAND_WITH_OPEN3D=ON but Open3D was not found: apt-get install libopen3d-dev")
+else()
+  message(STATUS "rgbdhand: object fusion (reconstruct): no (install libopen3d-dev)")
+endif()
+# ---- end of reconstruct block ----------------------------------------------------------------
 
 # ---- Command-line tool -----------------------------------------------------------------------
 if(RGBDHAND_BUILD_APPS)

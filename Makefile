@@ -16,7 +16,7 @@ DEMO    ?= $(BUILD)/demo
 APT_PACKAGES := cmake g++ make pkg-config libopencv-dev libopencv-contrib-dev opencv-data \
   libeigen3-dev libtbb-dev libcli11-dev nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev \
   libyaml-cpp-dev \
-  libfreenect-dev libopenni2-dev librosbag-storage-dev libsensor-msgs-dev
+  libfreenect-dev libopenni2-dev librosbag-storage-dev libsensor-msgs-dev libopen3d-dev
 
 # Reliability builds (issue 10): their own build folders, so they never disturb the normal one.
 SANITIZE_BUILD ?= build-asan
@@ -82,10 +82,12 @@ demo: build
 	@echo "  hands/       hand masks, overlays, hands.jsonl (palm centres, contours) and contact_sheet.png"
 
 # The test suite built with -fsanitize=address,undefined (-O1, line tables), without benchmarks.
+# Without the optional Open3D component (reconstruct): libOpen3D is not instrumented, and this build
+# also checks that the CLI compiles without it (docs/reconstruct.md).
 sanitize: deps
 	cmake -S . -B $(SANITIZE_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" \
 	  -DRGBDHAND_SANITIZE=address,undefined -DRGBDHAND_BUILD_TESTS=ON -DRGBDHAND_BUILD_BENCHMARKS=OFF \
-	  -DRGBDHAND_WERROR=$(WERROR) -DPython3_EXECUTABLE=/usr/bin/python3
+	  -DRGBDHAND_WERROR=$(WERROR) -DPython3_EXECUTABLE=/usr/bin/python3 -DRGBDHAND_WITH_OPEN3D=OFF
 	cmake --build $(SANITIZE_BUILD) -j$(JOBS)
 	$(SANITIZER_ENV) ctest --test-dir $(SANITIZE_BUILD) --output-on-failure -j$(JOBS) --timeout 900 -E OpenNI2
 	@# OpenNI2 dlcloses its device drivers at shutdown, so what they never free shows up as leaks from an

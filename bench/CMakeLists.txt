@@ -22,6 +22,8 @@ add_executable(rgbdhand_bench
   tracking_bench.cpp
   # run: pipeline_bench.cpp (issue 8)
   pipeline_bench.cpp
+  # objects: objects_bench.cpp (issue 9)
+  objects_bench.cpp
 )
 # run: the batch benchmark drives TBB directly (issue 8)
 find_package(TBB CONFIG REQUIRED)
@@ -30,3 +32,8 @@ target_link_libraries(rgbdhand_bench PRIVATE rgbdhand rgbdhand_io benchmark::ben
 target_include_directories(rgbdhand_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 set_target_properties(rgbdhand_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 rgbdhand_warnings(rgbdhand_bench)
+# reconstruct: object fusion on Open3D, the optional component (issue 9)
+if(TARGET rgbdhand_reconstruct)
+  target_sources(rgbdhand_bench PRIVATE reconstruct_bench.cpp)
+  target_link_libraries(rgbdhand_bench PRIVATE rgbdhand_reconstruct)
+endif()

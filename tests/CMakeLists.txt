@@ -36,6 +36,9 @@ add_executable(rgbdhand_tests
   tracking_test.cpp
   # run: pipeline_test.cpp (issue 8)
   pipeline_test.cpp
+  # objects: objects_test.cpp, synth_objects_test.cpp (issue 9)
+  objects_test.cpp
+  synth_objects_test.cpp
   # reliability: one regression test per fuzzing finding (issue 10)
   fuzz_regression_test.cpp
 )
@@ -69,4 +72,23 @@ add_test(NAME Install.ConsumerProjectBuilds
     -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_check
     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/check_install.cmake)
 set_tests_properties(Install.ConsumerProjectBuilds PROPERTIES TIMEOUT 300)
+endif()
+
+# reconstruct: the optional Open3D component (issue 9). A binary of its own, so the main suite
+# neither loads libOpen3D (about a hundred shared libraries) in each of its test processes nor
+# depends on it; tests named Reconstruct.*.
+if(TARGET rgbdhand_reconstruct)
+  add_executable(rgbdhand_reconstruct_tests reconstruct_test.cpp support/temp_dir.cpp support/cli_runner.cpp)
+  target_link_libraries(rgbdhand_reconstruct_tests PRIVATE rgbdhand_reconstruct rgbdhand rgbdhand_io
+    GTest::gtest_main opencv_imgcodecs)
+  target_include_directories(rgbdhand_reconstruct_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(rgbdhand_reconstruct_tests PRIVATE RGBDHAND_HAVE_OPEN3D=1
+    RGBDHAND_CLI_PATH="$<TARGET_FILE:rgbdhand_cli>")
+  if(TARGET rgbdhand_cli)
+    add_dependencies(rgbdhand_reconstruct_tests rgbdhand_cli)
+  endif()
+  rgbdhand_warnings(rgbdhand_reconstruct_tests)
+  # Open3D parallelises with OpenMP, whose threads spin while they wait: with ctest -j on two cores
+  # that made each frame ten times slower (docs/reconstruct.md). Passive waiting costs nothing here.
+  gtest_discover_tests(rgbdhand_reconstruct_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
 endif()

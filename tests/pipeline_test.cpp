@@ -25,6 +25,7 @@
 #include "rgbdhand/recording.h"
 #include "rgbdhand/rosbag_writer.h"
 #include "rgbdhand/synth.h"
+#include "rgbdhand/synth_objects.h"
 #include "support/cli_runner.h"
 #include "support/temp_dir.h"
 
@@ -237,6 +238,60 @@ TEST(Pipeline, PointingHandGetsARayThatHitsAGivenPlane) {
   EXPECT_GE(hits, rays - 1) << "upward rays meet the ceiling";
 }
 
+TEST(Pipeline, HeldObjectIsFoundMeasuredAndTiedToItsHand) {
+  // One person 1.2..1.8 m away holding an object in a fist (objects change every segment).
+  SynthParams p;
+  p.frames = 12;
+  p.hands_per_person = 1;
+  p.objects = ObjectMode::kHeld;
+  p.person_min_depth_m = 1.2;
+  p.person_max_depth_m = 1.8;
+  const SynthSequence seq(p, PresetCalibration(CameraPreset::kKinectV2), 5);
+  PipelineConfig config;
+  config.objects.enabled = true;
+  Pipeline pipeline{config};
+  PipelineConfig off;  // the same pipeline without the stage finds no objects
+  Pipeline without{off};
+  int found = 0, tied = 0, close = 0;
+  for (int i = 0; i < seq.size(); ++i) {
+    const SynthFrame f = seq.Render(i);
+    const FrameResult r = pipeline.Process(f.frame);
+    EXPECT_TRUE(without.Process(f.frame).objects.empty());
+    ASSERT_EQ(f.ground_truth.objects.size(), 1u);
+    const ObjectGroundTruth& truth = f.ground_truth.objects[0];
+    ASSERT_GT(truth.hand_id, 0);
+    EXPECT_LE(r.objects.size(), r.hands.size()) << "at most one object per hand";
+    if (r.objects.empty()) continue;
+    ++found;
+    const ObjectResult& o = r.objects[0];
+    EXPECT_TRUE(o.object.category.empty()) << "no model, no category";
+    EXPECT_GT(o.object.area_px, 0);
+    EXPECT_EQ(o.object.mask.size(), o.object.bbox_px.size());
+    // The hand it is tied to is the true holding hand: its box (grown by 10 px) holds the true palm
+    // centre. (Its palm centre itself may be off: without skin the hand mask takes part of the object.)
+    for (const HandResult& h : r.hands) {
+      if (h.hand.id != o.object.hand_id) continue;
+      EXPECT_EQ(o.hand_track_id, h.track_id);
+      const cv::Rect grown(h.hand.bbox_px.x - 10, h.hand.bbox_px.y - 10, h.hand.bbox_px.width + 20,
+                           h.hand.bbox_px.height + 20);
+      for (const HandGroundTruth& t : f.ground_truth.hands) {
+        const cv::Point palm(static_cast<int>(t.palm_center_px.col), static_cast<int>(t.palm_center_px.row));
+        if (t.id == truth.hand_id && grown.contains(palm)) ++tied;
+      }
+    }
+    if (std::abs(o.object.distance_m - truth.distance_m) < 0.04) ++close;
+    // The JSON line carries it.
+    const Json j = Json::parse(FrameResultToJson(r));
+    ASSERT_EQ(j["objects"].size(), r.objects.size());
+    EXPECT_TRUE(j["objects"][0]["category"].is_null());
+    EXPECT_NEAR(j["objects"][0]["distance_m"].get<double>(), o.object.distance_m, 1e-3);
+    EXPECT_EQ(j["objects"][0]["hand_label"].get<int>(), o.object.hand_id);
+  }
+  EXPECT_GE(found, 9) << "a held object in most frames";
+  EXPECT_GE(tied, found - 1);
+  EXPECT_GE(close, found - 2) << "distance within 4 cm";
+}
+
 TEST(Pipeline, WarnsOnRepeatedAndDecreasingTimestamps) {
   const SynthSequence seq(TwoHandParams(3), PresetCalibration(CameraPreset::kKinectV2), 2);
   Pipeline pipeline{PipelineConfig{}};
@@ -294,7 +349,7 @@ TEST(FrameResultJson, HasTheDocumentedSchema) {
   Pipeline pipeline{PipelineConfig{}};
   Json j;
   for (int i = 0; i < seq.size(); ++i) j = Json::parse(FrameResultToJson(pipeline.Process(seq.Render(i).frame)));
-  for (const char* key : {"frame", "timestamp_us", "people", "hands", "events", "timing_ms"}) {
+  for (const char* key : {"frame", "timestamp_us", "people", "hands", "objects", "events", "timing_ms"}) {
     EXPECT_TRUE(j.contains(key)) << key;
   }
   EXPECT_EQ(j["frame"], 5);
@@ -315,7 +370,8 @@ TEST(FrameResultJson, HasTheDocumentedSchema) {
   ASSERT_FALSE(j["people"].empty());
   EXPECT_TRUE(j["people"][0].contains("hand_ids"));
   EXPECT_TRUE(j["people"][0].contains("distance_m"));
-  for (const char* key : {"people", "hands", "features", "pointing", "tracking", "total"}) {
+  EXPECT_TRUE(j["objects"].empty()) << "the objects stage is off by default";
+  for (const char* key : {"people", "hands", "features", "pointing", "objects", "tracking", "total"}) {
     EXPECT_TRUE(j["timing_ms"].contains(key)) << key;
   }
 }

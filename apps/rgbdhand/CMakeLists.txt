@@ -24,6 +24,9 @@ add_executable(rgbdhand_cli
   cmd_gesture.cpp
   # run: cmd_run.cpp (issue 8)
   cmd_run.cpp
+  # objects: cmd_objects.cpp (train objects, eval objects), cmd_reconstruct.cpp (issue 9)
+  cmd_objects.cpp
+  cmd_reconstruct.cpp
 )
 set_target_properties(rgbdhand_cli PROPERTIES OUTPUT_NAME rgbdhand RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 target_link_libraries(rgbdhand_cli PRIVATE rgbdhand rgbdhand_io CLI11::CLI11 nlohmann_json::nlohmann_json)
@@ -33,3 +36,8 @@ target_link_libraries(rgbdhand_cli PRIVATE TBB::tbb opencv_videoio opencv_imgcod
 target_compile_definitions(rgbdhand_cli PRIVATE RGBDHAND_VERSION="${PROJECT_VERSION}")
 rgbdhand_warnings(rgbdhand_cli)
 install(TARGETS rgbdhand_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# reconstruct: the optional Open3D component (issue 9); without it `rgbdhand reconstruct` says so
+if(TARGET rgbdhand_reconstruct)
+  target_link_libraries(rgbdhand_cli PRIVATE rgbdhand_reconstruct)
+  target_compile_definitions(rgbdhand_cli PRIVATE RGBDHAND_HAVE_OPEN3D=1)
+endif()

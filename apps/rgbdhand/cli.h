@@ -76,5 +76,7 @@ void AddSegmentCommands(CLI::App& app, const GlobalOptions& g);  // segment, eva
 void AddGestureCommands(CLI::App& app, const GlobalOptions& g);  // curve, train/eval gestures (issue 6)
 void AddPointingCommands(CLI::App& app, const GlobalOptions& g);  // eval pointing (issue 7)
 void AddRunCommands(CLI::App& app, const GlobalOptions& g);  // run, eval tracking (issue 8)
+void AddObjectCommands(CLI::App& app, const GlobalOptions& g);  // train/eval objects (issue 9)
+void AddReconstructCommand(CLI::App& app, const GlobalOptions& g);  // reconstruct (issue 9)
 
 }  // namespace rgbdhand::cli

@@ -51,6 +51,7 @@ struct RunOptions {
   int synth_frames = 0;  // > 0: a synthetic scene rendered on the fly instead of INPUT
   uint64_t synth_seed = 1;
   int synth_people = 1, synth_hands = 2;
+  std::string synth_objects = "none";  // none, held, table
   bool memory = false;
   double max_memory_growth_mib = -1;  // with --memory: fail when resident memory grows more than this
   std::string camera;  // kinect1, openni2
@@ -65,7 +66,8 @@ struct RunOptions {
   std::vector<std::string> set;
   bool print_config = false;
   // Shortcuts for the most used keys.
-  std::string method, gesture_model, skin;
+  std::string method, gesture_model, skin, objects_model;
+  bool objects = false;
   bool no_tracking = false, no_pointing = false, fill_holes = false;
 
   std::string out;
@@ -124,6 +126,9 @@ std::unique_ptr<FrameSource> OpenSource(const RunOptions& o) {
     p.frames = o.synth_frames;
     p.people = o.synth_people;
     p.hands_per_person = o.synth_hands;
+    const std::optional<ObjectMode> objects = ObjectModeFromString(o.synth_objects);
+    if (!objects) throw UsageError("--synth-objects '" + o.synth_objects + "': use none, held or table");
+    p.objects = *objects;
     ThrowIfInvalid(p.Validate(), "--synth-frames");
     return std::make_unique<SynthSource>(p, o.synth_seed);
   }
@@ -178,6 +183,8 @@ PipelineConfig BuildConfig(const RunOptions& o) {
     ApplyPipelineOverride(config, "skin.params.method=" + o.skin);
     config.skin.enabled = true;
   }
+  if (o.objects || !o.objects_model.empty()) config.objects.enabled = true;
+  if (!o.objects_model.empty()) config.objects.model = o.objects_model;
   if (o.no_tracking) config.tracking.enabled = false;
   if (o.no_pointing) config.pointing.enabled = false;
   if (o.fill_holes) config.hole_filling.enabled = true;
@@ -191,6 +198,8 @@ struct Totals {
   int frames_with_hands = 0;
   int hands = 0;
   int pointing = 0;
+  int objects = 0;
+  std::map<std::string, std::pair<int, double>> object_categories;  // category -> (count, sum of distances)
   int events = 0;
   int warnings = 0;
   int max_people = 0;
@@ -200,6 +209,12 @@ struct Totals {
     frames_with_hands += r.hands.empty() ? 0 : 1;
     hands += static_cast<int>(r.hands.size());
     for (const HandResult& h : r.hands) pointing += h.pointing ? 1 : 0;
+    objects += static_cast<int>(r.objects.size());
+    for (const ObjectResult& ob : r.objects) {
+      auto& [count, distance_sum] = object_categories[ob.object.category.empty() ? "object" : ob.object.category];
+      ++count;
+      if (std::isfinite(ob.object.distance_m)) distance_sum += ob.object.distance_m;
+    }
     events += static_cast<int>(r.events.size());
     warnings += static_cast<int>(r.warnings.size());
     max_people = std::max(max_people, static_cast<int>(r.people.size()));
@@ -212,6 +227,7 @@ struct Totals {
     sum.features += t.features;
     sum.classification += t.classification;
     sum.pointing += t.pointing;
+    sum.objects += t.objects;
     sum.tracking += t.tracking;
     sum.total += t.total;
   }
@@ -233,6 +249,15 @@ void PrintReport(const Totals& t, double wall_s, int threads, const std::string&
                 t.frames, t.frames_with_hands, t.hands, t.frames ? double(t.hands) / t.frames : 0.0, t.pointing,
                 t.events, t.warnings);
   os << line;
+  if (t.objects > 0) {
+    os << "  objects held " << t.objects << ":";
+    for (const auto& [category, count_sum] : t.object_categories) {
+      std::snprintf(line, sizeof line, " %s %d (mean %.2f m)", category.c_str(), count_sum.first,
+                    count_sum.first ? count_sum.second / count_sum.first : 0.0);
+      os << line;
+    }
+    os << "\n";
+  }
   std::snprintf(line, sizeof line, "  wall %.2f s on %d thread%s: %.1f frames/s (decoding and writing included)\n", wall_s,
                 threads, threads == 1 ? "" : "s", wall_s > 0 ? t.frames / wall_s : 0.0);
   os << line;
@@ -240,7 +265,8 @@ void PrintReport(const Totals& t, double wall_s, int threads, const std::string&
   const std::pair<const char*, double> rows[] = {
       {"hole_filling", t.sum.hole_filling}, {"registration", t.sum.registration}, {"skin", t.sum.skin},
       {"people", t.sum.people},             {"hands", t.sum.hands},               {"features", t.sum.features},
-      {"classification", t.sum.classification}, {"pointing", t.sum.pointing},   {"tracking", t.sum.tracking},
+      {"classification", t.sum.classification}, {"pointing", t.sum.pointing},   {"objects", t.sum.objects},
+      {"tracking", t.sum.tracking},
       {"total", t.sum.total}};
   for (const auto& [name, ms] : rows) {
     std::snprintf(line, sizeof line, "    %-15s %8.3f\n", name, per(ms));
@@ -441,6 +467,15 @@ void RunMain(const RunOptions& o, const GlobalOptions& g) {
     s["frames_with_hands"] = totals.frames_with_hands;
     s["hands"] = totals.hands;
     s["rays"] = totals.pointing;
+    s["objects"] = totals.objects;
+    {
+      nlohmann::ordered_json cats = nlohmann::ordered_json::object();
+      for (const auto& [category, count_sum] : totals.object_categories) {
+        cats[category] = {{"count", count_sum.first},
+                          {"mean_distance_m", count_sum.first ? count_sum.second / count_sum.first : 0.0}};
+      }
+      s["object_categories"] = std::move(cats);
+    }
     s["events"] = totals.events;
     s["warnings"] = totals.warnings;
     s["max_people"] = totals.max_people;
@@ -461,7 +496,8 @@ void RunMain(const RunOptions& o, const GlobalOptions& g) {
     const auto mean = [&](double ms) { return totals.frames ? ms / totals.frames : 0.0; };
     s["mean_ms"] = {{"people", mean(totals.sum.people)},     {"hands", mean(totals.sum.hands)},
                     {"features", mean(totals.sum.features)}, {"classification", mean(totals.sum.classification)},
-                    {"pointing", mean(totals.sum.pointing)}, {"tracking", mean(totals.sum.tracking)},
+                    {"pointing", mean(totals.sum.pointing)}, {"objects", mean(totals.sum.objects)},
+                    {"tracking", mean(totals.sum.tracking)},
                     {"total", mean(totals.sum.total)}};
     WriteFileAtomically(out_dir / "summary.json", [&](const fs::path& tmp) {
       std::ofstream f(tmp);
@@ -645,6 +681,10 @@ void AddRunCommands(CLI::App& app, const GlobalOptions& g) {
       ->check(CLI::Range(1, 1000000));
   cmd->add_option("--synth-seed", o->synth_seed, "Seed of the synthetic scene")->default_val(1);
   cmd->add_option("--synth-people", o->synth_people, "People in the synthetic scene: 1 or 2")->default_val(1)->check(CLI::Range(1, 2));
+  cmd->add_option("--synth-objects", o->synth_objects,
+                  "Objects in the synthetic scene: none, held (each person's first hand holds a cup, box, mug, book, "
+                  "bottle or bowl) or table")
+      ->default_val("none");
   cmd->add_option("--synth-hands", o->synth_hands, "Raised hands per synthetic person: 1 or 2")->default_val(2)->check(CLI::Range(1, 2));
   cmd->add_flag("--memory", o->memory, "Sample the resident memory every 500 frames into summary.json and the report");
   cmd->add_option("--max-memory-growth", o->max_memory_growth_mib,
@@ -671,6 +711,11 @@ void AddRunCommands(CLI::App& app, const GlobalOptions& g) {
                 "Print the whole configuration (every key with its value after --config/--set) and exit");
   cmd->add_option("--method", o->method, "Shortcut: segmentation.method (band, rect, sphere, grow, sphere-grow)");
   cmd->add_option("--gesture-model", o->gesture_model, "Shortcut: classification.model (a `train gestures` model)");
+  cmd->add_flag("--objects", o->objects,
+                "Shortcut: objects.enabled=true (objects held in a hand: region, centre, distance; named with "
+                "--objects-model)");
+  cmd->add_option("--objects-model", o->objects_model,
+                  "Shortcut: objects.enabled=true, objects.model=FILE (a `train objects` model): names each held object");
   cmd->add_option("--skin", o->skin, "Shortcut: skin detection on with this method (hsv, ycbcr, fix, fixhue, ...)");
   cmd->add_flag("--no-tracking", o->no_tracking, "Shortcut: tracking.enabled=false (ids are per frame)");
   cmd->add_flag("--no-pointing", o->no_pointing, "Shortcut: pointing.enabled=false");

@@ -7,6 +7,7 @@
 #include "cli.h"
 #include "progress.h"
 #include "rgbdhand/calibration_io.h"
+#include "rgbdhand/error.h"
 #include "rgbdhand/ground_truth_io.h"
 #include "rgbdhand/synth.h"
 
@@ -25,6 +26,8 @@ struct SynthOptions {
   std::string skin_tone = "random";
   std::string motion = "path";
   std::string calibration = "kinect_v2";
+  std::string objects = "none";
+  std::string object_categories;
   bool overwrite = false;
 };
 
@@ -81,7 +84,18 @@ void RunSynth(const SynthOptions& o, const GlobalOptions& g) {
   params.people = o.people;
   if (o.noise == "none") params.noise = NoDepthNoise();
   params.skin_tone = ParseSkinTone(o.skin_tone);
-  params.motion = *MotionModeFromString(o.motion);  // checked by CLI::IsMember
+  params.motion = *MotionModeFromString(o.motion);     // checked by CLI::IsMember
+  params.objects = *ObjectModeFromString(o.objects);  // checked by CLI::IsMember
+  try {
+    params.object_categories = ParseObjectCategories(o.object_categories);
+  } catch (const InvalidArgument& e) {
+    throw UsageError(std::string("--object-categories: ") + e.what());
+  }
+  if (!o.object_categories.empty() && params.object_categories.empty())
+    throw UsageError("--object-categories: the list is empty");
+  if (!params.object_categories.empty() && params.objects == ObjectMode::kNone) {
+    Note(g, "synth: --object-categories has no effect without --objects held or table");
+  }
   RgbdCalibration calibration = ResolveCalibration(o.calibration);
   if (!o.color_size.empty())
     calibration.color = ScaleIntrinsics(calibration.color, ParseSize(o.color_size));
@@ -100,11 +114,20 @@ void RunSynth(const SynthOptions& o, const GlobalOptions& g) {
     f.ground_truth.hand_mask_color = std::string("hand_masks_color/") + name;
     f.ground_truth.person_mask = std::string("person_masks/") + name;
     f.ground_truth.person_mask_color = std::string("person_masks_color/") + name;
+    const bool with_objects = params.objects != ObjectMode::kNone;
+    if (with_objects) {
+      f.ground_truth.object_mask = std::string("object_masks/") + name;
+      f.ground_truth.object_mask_color = std::string("object_masks_color/") + name;
+    }
     writer.Write(f.frame, GroundTruthToJson(f.ground_truth));
     writer.WriteExtraImage(f.ground_truth.hand_mask, f.hand_mask);
     writer.WriteExtraImage(f.ground_truth.hand_mask_color, f.hand_mask_color);
     writer.WriteExtraImage(f.ground_truth.person_mask, f.person_mask);
     writer.WriteExtraImage(f.ground_truth.person_mask_color, f.person_mask_color);
+    if (with_objects) {
+      writer.WriteExtraImage(f.ground_truth.object_mask, f.object_mask);
+      writer.WriteExtraImage(f.ground_truth.object_mask_color, f.object_mask_color);
+    }
     progress.Update(i + 1);
   }
   writer.Close();
@@ -126,9 +149,14 @@ void AddSynthCommand(CLI::App& app, const GlobalOptions& g) {
       "(depth/, rgb/, depth.txt, rgb.txt, calibration.yml) plus groundtruth.jsonl (one line per frame:\n"
       "hands, gestures, palm centres, fingertips, pointing rays) and 8-bit masks hand_masks/,\n"
       "hand_masks_color/, person_masks/, person_masks_color/ (pixel = hand or person id, 0 = none).\n"
+      "With --objects held|table also object_masks/ and object_masks_color/ (pixel = object id) and\n"
+      "an \"objects\" list per frame (id, category, hand_id, center_m, center_px, distance_m, size_m,\n"
+      "mask_area_px).\n"
       "The same seed gives byte-identical output. See docs/synth.md.\n"
       "Example: rgbdhand synth --out /tmp/synth --frames 60 --seed 1 --gestures point,open "
-      "--color-size 960x540");
+      "--color-size 960x540\n"
+      "Objects:  rgbdhand synth --out /tmp/held --frames 90 --seed 2 --objects held "
+      "--object-categories cup,mug,bottle --color-size 960x540");
   cmd->add_option("--out", opts->out, "Output folder (must not exist unless --overwrite; written atomically)")
       ->required();
   cmd->add_flag("--overwrite", opts->overwrite, "Replace an existing output folder once the new one is complete");
@@ -161,6 +189,15 @@ void AddSynthCommand(CLI::App& app, const GlobalOptions& g) {
                   "(fingers still change gesture)")
       ->check(CLI::IsMember({"static", "path"}))
       ->default_val("path");
+  cmd->add_option("--objects", opts->objects,
+                  "Objects: none; held (the right hand of every person holds an object in a fist, "
+                  "beside and just behind it, a new object at every gesture segment; the other "
+                  "hand gestures as usual); table (2 to 4 objects standing on the table)")
+      ->check(CLI::IsMember({"none", "held", "table"}))
+      ->default_val("none");
+  cmd->add_option("--object-categories", opts->object_categories,
+                  "Comma-separated object categories to draw from (default all): " +
+                      ObjectCategoryNames());
   cmd->add_option("--calibration", opts->calibration,
                   "Calibration YAML file or preset (" + Join(CameraPresetNames()) + ")")
       ->default_val("kinect_v2");

@@ -34,6 +34,8 @@ int main(int argc, char** argv) {
   AddGestureCommands(app, g);
   AddPointingCommands(app, g);
   AddRunCommands(app, g);  // run, eval tracking (issue 8)
+  AddObjectCommands(app, g);  // train objects, eval objects (issue 9)
+  AddReconstructCommand(app, g);  // reconstruct (issue 9)
 
   try {
     app.parse(argc, argv);

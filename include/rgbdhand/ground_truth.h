@@ -15,6 +15,7 @@
 
 #include "rgbdhand/camera.h"
 #include "rgbdhand/hand_model.h"
+#include "rgbdhand/object_category.h"
 
 namespace rgbdhand {
 
@@ -59,6 +60,19 @@ struct PersonGroundTruth {
   double skin_tone = 0;  ///< 0 very light .. 1 very dark.
 };
 
+/// An object held in a hand or standing on a table (synth_objects.h).
+struct ObjectGroundTruth {
+  int id = 0;  ///< Value of this object in the object masks, 1..255.
+  ObjectCategory category = ObjectCategory::kCup;
+  int hand_id = 0;              ///< The hand holding it; 0 = standing, not held.
+  cv::Vec3d center_m{0, 0, 0};  ///< Centre of its bounding box (ObjectSpec::center_m).
+  PixelRc center_px;            ///< Projection of center_m into the depth image.
+  double distance_m = 0;        ///< |center_m|, metres from the depth camera.
+  /// Full bounding-box extents in the object frame (ObjectSpec::size_m), metres.
+  cv::Vec3d size_m{0, 0, 0};
+  int mask_area_px = 0;  ///< Pixels of this object in the depth-camera object mask.
+};
+
 struct FrameGroundTruth {
   int frame = 0;
   int64_t timestamp_us = 0;
@@ -67,8 +81,11 @@ struct FrameGroundTruth {
   std::string hand_mask_color;
   std::string person_mask;
   std::string person_mask_color;
+  std::string object_mask;  ///< Empty when the sequence has no objects.
+  std::string object_mask_color;
   std::vector<PersonGroundTruth> people;
   std::vector<HandGroundTruth> hands;
+  std::vector<ObjectGroundTruth> objects;  ///< Every object of the scene, visible or not.
 };
 
 }  // namespace rgbdhand

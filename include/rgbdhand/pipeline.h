@@ -26,6 +26,7 @@
 #include "rgbdhand/frame.h"
 #include "rgbdhand/hand.h"
 #include "rgbdhand/hand_features.h"
+#include "rgbdhand/objects.h"
 #include "rgbdhand/pointing.h"
 #include "rgbdhand/segmentation.h"
 #include "rgbdhand/skin.h"
@@ -89,6 +90,16 @@ struct PointingStage {
   double region_step_m = 0.02;  ///< LabelDepthRegions step for the hit's region id; > 0.
 };
 
+/// Objects held in the hand (issue 9; docs/objects.md): the region next to each hand, its centre and
+/// distance, and its category when a model is given.
+struct ObjectStage {
+  bool enabled = false;
+  /// Object model file (train objects). Empty: objects are segmented and measured but not named
+  /// (category empty).
+  std::string model;
+  ObjectSegmentParams segment;  ///< Used when there is no model (a model brings its own).
+  double min_confidence = 0.0;  ///< Below this the category is "unknown"; 0..1.
+};
 struct TrackingStage {
   bool enabled = true;
   TrackerParams params;
@@ -102,6 +113,7 @@ struct PipelineConfig {
   FeatureStage features;
   ClassificationStage classification;
   PointingStage pointing;
+  ObjectStage objects;
   TrackingStage tracking;
   std::vector<std::string> Validate() const;
 };
@@ -122,6 +134,10 @@ struct HandResult {
   std::optional<PointingResult> pointing;
 };
 
+struct ObjectResult {
+  DetectedObject object;  ///< object.hand_id: the frame-local id of the hand holding it.
+  int hand_track_id = 0;  ///< The holding hand's track id; 0 = not tracked.
+};
 struct PersonSummary {
   int id = 0;
   cv::Rect bbox_px;
@@ -132,7 +148,7 @@ struct PersonSummary {
 /// Milliseconds per stage for one frame (0 for stages switched off).
 struct StageTimings {
   double hole_filling = 0, registration = 0, skin = 0, people = 0, hands = 0, features = 0,
-         classification = 0, pointing = 0, tracking = 0, total = 0;
+         classification = 0, pointing = 0, objects = 0, tracking = 0, total = 0;
 };
 
 struct FrameResult {
@@ -140,6 +156,7 @@ struct FrameResult {
   int64_t timestamp_us = 0;
   std::vector<PersonSummary> people;
   std::vector<HandResult> hands;
+  std::vector<ObjectResult> objects;  ///< Objects stage on: at most one per hand.
   bool tracked = false;              ///< The tracking stage ran (HandResult::track_id is meaningful).
   std::vector<TrackState> tracks;    ///< Every live track (including coasting ones).
   std::vector<TrackEvent> events;

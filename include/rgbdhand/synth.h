@@ -25,6 +25,8 @@
 #include "rgbdhand/frame.h"
 #include "rgbdhand/ground_truth.h"
 #include "rgbdhand/hand_model.h"
+#include "rgbdhand/object_category.h"
+#include "rgbdhand/synth_objects.h"
 #include "rgbdhand/synth_render.h"
 
 namespace rgbdhand {
@@ -37,16 +39,19 @@ struct SynthFrame {
   cv::Mat hand_mask_color;    ///< CV_8UC1 at colour size.
   cv::Mat person_mask;        ///< CV_8UC1 at depth size: person id (hands and forearms included).
   cv::Mat person_mask_color;  ///< CV_8UC1 at colour size.
+  cv::Mat object_mask;        ///< CV_8UC1 at depth size: object id, 0 = no object.
+  cv::Mat object_mask_color;  ///< CV_8UC1 at colour size.
   RenderedView depth_view;    ///< Noise-free geometry behind the depth image.
 };
 
-/// Ground truth of the hands of `scene` (depth camera frame) given its noise-free depth view.
+/// Ground truth of the hands and objects of `scene` (depth camera frame) given its noise-free depth
+/// view.
 FrameGroundTruth ComputeGroundTruth(const Scene& scene, const RenderedView& depth_view,
                                     const CameraIntrinsics& depth);
 
 /// Renders a scene: depth (with `noise`, driven by `noise_seed`) in the depth camera, colour in the
-/// colour camera, masks in both. `color_scene` is the scene at the colour camera's capture time (in
-/// the depth camera frame too); pass `scene` again for a still scene.
+/// colour camera, masks (hand, person, object) in both. `color_scene` is the scene at the colour
+/// camera's capture time (in the depth camera frame too); pass `scene` again for a still scene.
 /// \throws InvalidArgument on an invalid calibration, scene or noise model.
 SynthFrame RenderFrame(const Scene& scene, const Scene& color_scene,
                        const RgbdCalibration& calibration, const DepthNoiseParams& noise,
@@ -84,6 +89,16 @@ enum class PoseMode {
   kFree,    ///< Hand anywhere in [min_hand_depth_m, max_hand_depth_m], any in-plane rotation.
 };
 
+/// Objects in sequences (docs/synth.md, "Objects").
+enum class ObjectMode {
+  kNone,   ///< No objects (clutter only).
+  kHeld,   ///< The first raised hand (the right) of every person holds an object in a fist; a new
+           ///< object (category, size, colour, yaw) at every gesture segment.
+  kTable,  ///< 2 to 4 objects stand on the table top for the whole sequence, held by nobody.
+};
+std::string ToString(ObjectMode mode);  ///< none, held, table
+std::optional<ObjectMode> ObjectModeFromString(std::string_view name);
+
 struct SynthParams {
   int frames = 30;                          ///< Length of the sequence; 1..1000000.
   std::vector<Gesture> gestures;            ///< Gestures to draw from; empty = all eleven.
@@ -111,7 +126,9 @@ struct SynthParams {
   double gesture_max_s = 2.5;
   double transition_s =
       0.25;  ///< Fingers blend from one gesture to the next over this; < gesture_min_s.
-  int clutter_objects = 6;  ///< Boxes and cylinders on the table and floor; 0..30.
+  int clutter_objects = 6;                 ///< Boxes and cylinders on the table and floor; 0..30.
+  ObjectMode objects = ObjectMode::kNone;  ///< Held or standing objects (synth_objects.h).
+  std::vector<ObjectCategory> object_categories;  ///< Categories to draw from; empty = all six.
   HandDimensions hand_dimensions;
 
   std::vector<std::string> Validate() const;

@@ -34,6 +34,7 @@ struct Primitive {
   cv::Vec3f albedo_bgr{0.5f, 0.5f, 0.5f};  ///< Diffuse reflectance per channel, 0..1.
   int hand_id = 0;                         ///< > 0: part of that hand (its value in hand masks).
   int person_id = 0;  ///< > 0: part of that person (its value in person masks).
+  int object_id = 0;  ///< > 0: part of that object (its value in object masks).
 
   static Primitive Sphere(const cv::Vec3d& center_m, double radius_m);
   static Primitive Ellipsoid(const cv::Vec3d& center_m, const cv::Matx33d& rotation,
@@ -48,6 +49,8 @@ struct Primitive {
 
   Primitive WithAlbedo(const cv::Vec3f& albedo) const;
   Primitive WithLabels(int hand, int person) const;
+  /// A copy labelled as part of object `object` (hand and person labels kept).
+  Primitive WithObject(int object) const;
 
   /// The same solid after P' = R P + T.
   Primitive Transformed(const Extrinsics& e) const;

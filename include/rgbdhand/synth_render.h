@@ -19,6 +19,7 @@
 #include "rgbdhand/camera.h"
 #include "rgbdhand/hand_model.h"
 #include "rgbdhand/synth_geometry.h"
+#include "rgbdhand/synth_objects.h"
 
 namespace rgbdhand {
 
@@ -51,9 +52,17 @@ struct SceneHand {
   HandGeometry geometry;
 };
 
+/// An object in a scene (synth_objects.h), with what ground truth needs.
+struct SceneObject {
+  ObjectSpec spec;
+  int hand_id = 0;  ///< The hand holding it; 0 = standing, not held.
+};
+
 struct Scene {
   std::vector<Primitive> primitives;
   std::vector<SceneHand> hands;
+  std::vector<SceneObject>
+      objects;  ///< Recorded by AddObject(); their primitives are in `primitives`.
   Lighting lighting;
   cv::Vec3f background_bgr{0, 0, 0};  ///< Colour where no primitive is hit (0..1).
 
@@ -63,7 +72,8 @@ struct Scene {
   std::vector<std::string> Validate() const;
 };
 
-/// The scene seen from another camera frame (P' = R P + T applied to everything, light included).
+/// The scene seen from another camera frame (P' = R P + T applied to everything, light, hands and
+/// objects included).
 Scene TransformScene(const Scene& scene, const Extrinsics& e);
 
 /// What each pixel ray of a camera hits first.
@@ -81,8 +91,9 @@ RenderedView RasterizeScene(const Scene& scene, const CameraIntrinsics& k);
 /// n.l)). \return CV_8UC3 BGR at the view's size.
 cv::Mat ShadeColor(const Scene& scene, const RenderedView& view, const CameraIntrinsics& k);
 
-enum class LabelKind { kHand, kPerson };
-/// CV_8UC1 label image: per pixel the hand id (or person id) of the primitive hit, 0 elsewhere.
+enum class LabelKind { kHand, kPerson, kObject };
+/// CV_8UC1 label image: per pixel the hand id (person id, object id) of the primitive hit, 0
+/// elsewhere.
 cv::Mat LabelImage(const Scene& scene, const RenderedView& view, LabelKind kind);
 
 /// Colour image and label images of one camera, rendered together.
@@ -90,6 +101,7 @@ struct ColorRender {
   cv::Mat color;        ///< CV_8UC3 BGR, as ShadeColor(scene, RasterizeScene(scene, k), k).
   cv::Mat hand_mask;    ///< CV_8UC1, as LabelImage(..., LabelKind::kHand).
   cv::Mat person_mask;  ///< CV_8UC1, as LabelImage(..., LabelKind::kPerson).
+  cv::Mat object_mask;  ///< CV_8UC1, as LabelImage(..., LabelKind::kObject).
 };
 
 /// The same images as RasterizeScene + ShadeColor + LabelImage, rendered band by band so that no

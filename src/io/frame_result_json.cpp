@@ -38,6 +38,23 @@ Json EventsArray(const std::vector<TrackEvent>& events) {
   return a;
 }
 
+Json ObjectsArray(const FrameResult& r, int m) {
+  Json a = Json::array();
+  for (const ObjectResult& o : r.objects) {
+    const DetectedObject& d = o.object;
+    a.push_back({{"category", d.category.empty() ? Json(nullptr) : Json(d.category)},
+                 {"confidence", Num(d.confidence, 3)},
+                 {"center_m", Pt3(d.center_m, m)},
+                 {"distance_m", Num(d.distance_m, m)},
+                 {"hand_id", r.tracked ? o.hand_track_id : d.hand_id},
+                 {"hand_label", d.hand_id},
+                 {"center_px", Pt(d.center_px, 2)},
+                 {"bbox_px", {d.bbox_px.x, d.bbox_px.y, d.bbox_px.width, d.bbox_px.height}},
+                 {"area_px", d.area_px}});
+  }
+  return a;
+}
+
 }  // namespace
 
 std::string FrameResultToJson(const FrameResult& r, const FrameJsonOptions& o) {
@@ -64,6 +81,7 @@ std::string FrameResultToJson(const FrameResult& r, const FrameJsonOptions& o) {
     hands.push_back(std::move(out));
   }
   j["hands"] = std::move(hands);
+  j["objects"] = ObjectsArray(r, m);
   j["events"] = EventsArray(r.events);
   if (o.tracks) {
     j["tracks"] = Json::array();
@@ -76,7 +94,7 @@ std::string FrameResultToJson(const FrameResult& r, const FrameJsonOptions& o) {
                       {"skin", Num(t.skin, 3)},                 {"people", Num(t.people, 3)},
                       {"hands", Num(t.hands, 3)},               {"features", Num(t.features, 3)},
                       {"classification", Num(t.classification, 3)}, {"pointing", Num(t.pointing, 3)},
-                      {"tracking", Num(t.tracking, 3)},         {"total", Num(t.total, 3)}};
+                      {"objects", Num(t.objects, 3)},           {"tracking", Num(t.tracking, 3)},         {"total", Num(t.total, 3)}};
   }
   return j.dump();
 }
@@ -87,6 +105,7 @@ std::string EventsToJsonLine(int frame, int64_t timestamp_us, const std::vector<
   j["timestamp_us"] = timestamp_us;
   j["people"] = Json::array();
   j["hands"] = Json::array();
+  j["objects"] = Json::array();
   j["events"] = EventsArray(events);
   j["end_of_stream"] = true;
   return j.dump();

@@ -117,15 +117,35 @@ std::string GroundTruthToJson(const FrameGroundTruth& gt) {
     }
     hands.push_back(hand);
   }
-  const json j = {{"frame", gt.frame},
-                  {"timestamp_us", gt.timestamp_us},
-                  {"color_timestamp_us", gt.color_timestamp_us},
-                  {"hand_mask", gt.hand_mask},
-                  {"hand_mask_color", gt.hand_mask_color},
-                  {"person_mask", gt.person_mask},
-                  {"person_mask_color", gt.person_mask_color},
-                  {"people", people},
-                  {"hands", hands}};
+  json j = {{"frame", gt.frame},
+            {"timestamp_us", gt.timestamp_us},
+            {"color_timestamp_us", gt.color_timestamp_us},
+            {"hand_mask", gt.hand_mask},
+            {"hand_mask_color", gt.hand_mask_color},
+            {"person_mask", gt.person_mask},
+            {"person_mask_color", gt.person_mask_color},
+            {"people", people},
+            {"hands", hands}};
+  // Object fields only when there is something to say, so recordings without objects keep the
+  // exact bytes they had before objects existed.
+  if (!gt.object_mask.empty() || !gt.object_mask_color.empty()) {
+    j["object_mask"] = gt.object_mask;
+    j["object_mask_color"] = gt.object_mask_color;
+  }
+  if (!gt.objects.empty() || !gt.object_mask.empty()) {
+    json objects = json::array();
+    for (const ObjectGroundTruth& o : gt.objects) {
+      objects.push_back({{"id", o.id},
+                         {"category", ToString(o.category)},
+                         {"hand_id", o.hand_id},
+                         {"center_m", Vec(o.center_m, kMetreStep)},
+                         {"center_px", Pixel(o.center_px)},
+                         {"distance_m", Round(o.distance_m, kMetreStep)},
+                         {"size_m", Vec(o.size_m, kMetreStep)},
+                         {"mask_area_px", o.mask_area_px}});
+    }
+    j["objects"] = objects;
+  }
   return j.dump();
 }
 
@@ -206,6 +226,36 @@ FrameGroundTruth GroundTruthFromJson(const std::string& line) {
     }
     h.mask_area_px = Get<int>(hj, "mask_area_px", w);
     gt.hands.push_back(h);
+  }
+  // Object fields are optional (recordings without objects, and those written before issue 9);
+  // when present they are as strict as the rest.
+  if (j.contains("object_mask")) gt.object_mask = Get<std::string>(j, "object_mask", root);
+  if (j.contains("object_mask_color"))
+    gt.object_mask_color = Get<std::string>(j, "object_mask_color", root);
+  const auto objects = j.find("objects");
+  if (objects != j.end()) {
+    if (!objects->is_array())
+      throw InvalidArgument("GroundTruthFromJson: field frame.objects must be an array");
+    for (size_t i = 0; i < objects->size(); ++i) {
+      const json& oj = (*objects)[i];
+      const std::string w = "objects[" + std::to_string(i) + "]";
+      ObjectGroundTruth o;
+      o.id = Get<int>(oj, "id", w);
+      const auto category = ObjectCategoryFromString(Get<std::string>(oj, "category", w));
+      if (!category) {
+        throw InvalidArgument("GroundTruthFromJson: " + w +
+                              ".category is not a known category (known: " +
+                              ObjectCategoryNames() + ")");
+      }
+      o.category = *category;
+      o.hand_id = Get<int>(oj, "hand_id", w);
+      o.center_m = GetVec(oj, "center_m", w);
+      o.center_px = GetPixel(oj, "center_px", w);
+      o.distance_m = Get<double>(oj, "distance_m", w);
+      o.size_m = GetVec(oj, "size_m", w);
+      o.mask_area_px = Get<int>(oj, "mask_area_px", w);
+      gt.objects.push_back(o);
+    }
   }
   return gt;
 }

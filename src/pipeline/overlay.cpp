@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 
 #include <opencv2/imgproc.hpp>
 
@@ -116,6 +117,26 @@ void DrawHands(cv::Mat& img, const RgbdFrame& frame, const FrameResult& r, const
   }
 }
 
+/// Held objects: the mask's outline, the centre, and "category confidence distance" above it.
+void DrawObjects(cv::Mat& img, const FrameResult& r, int s) {
+  const cv::Scalar col(255, 160, 0);
+  for (const ObjectResult& o : r.objects) {
+    const DetectedObject& d = o.object;
+    if (d.mask.empty()) continue;
+    std::vector<std::vector<cv::Point>> contours;
+    cv::findContours(d.mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE, d.bbox_px.tl());
+    for (std::vector<cv::Point>& c : contours) {
+      for (cv::Point& p : c) p = Scaled(p, s);
+    }
+    cv::polylines(img, contours, true, col, 2, cv::LINE_AA);
+    cv::drawMarker(img, Scaled(d.center_px, s), col, cv::MARKER_CROSS, 10, 2, cv::LINE_AA);
+    char text[96];
+    std::snprintf(text, sizeof text, "%s %.2f %.2f m", d.category.empty() ? "object" : d.category.c_str(),
+                  d.confidence, d.distance_m);
+    Label(img, text, cv::Point(d.bbox_px.x * s, (d.bbox_px.y + d.bbox_px.height) * s + 14), col, 0.45);
+  }
+}
+
 }  // namespace
 
 cv::Scalar IdColor(int id) {
@@ -162,12 +183,18 @@ cv::Mat RenderOverlay(const RgbdFrame& frame, const FrameResult& r, const Overla
   }
   DrawHands(left, frame, r, o, true);
   DrawHands(right, frame, r, o, false);
+  DrawObjects(left, r, s);
+  DrawObjects(right, r, s);
 
   int y = 16;
   if (o.timings) {
     char text[96];
     std::snprintf(text, sizeof text, "frame %d  %.2f ms  %zu hand%s", r.frame, r.timing_ms.total, r.hands.size(),
                   r.hands.size() == 1 ? "" : "s");
+    if (!r.objects.empty()) {
+      const size_t used = std::strlen(text);
+      std::snprintf(text + used, sizeof text - used, "  %zu object%s", r.objects.size(), r.objects.size() == 1 ? "" : "s");
+    }
     Label(left, text, cv::Point(4, y), cv::Scalar(255, 255, 255));
     y += 18;
   }

@@ -14,6 +14,8 @@
 #include "rgbdhand/error.h"
 #include "rgbdhand/gesture_classifier.h"
 #include "rgbdhand/gesture_model_io.h"
+#include "rgbdhand/object_model_io.h"
+#include "rgbdhand/objects.h"
 #include "rgbdhand/skin_io.h"
 
 namespace rgbdhand {
@@ -100,6 +102,10 @@ std::vector<std::string> PipelineConfig::Validate() const {
   add("pointing.plane_fit.", pointing.plane_fit.Validate());
   add("pointing.ray.", pointing.ray.Validate());
   add("tracking.params.", tracking.params.Validate());
+  add("objects.segment.", objects.segment.Validate());
+  if (!(objects.min_confidence >= 0 && objects.min_confidence <= 1)) {
+    problems.push_back("objects.min_confidence must be in [0, 1]");
+  }
   if (!(classification.min_confidence >= 0 && classification.min_confidence <= 1)) {
     problems.push_back("classification.min_confidence must be in [0, 1]");
   }
@@ -126,11 +132,39 @@ std::vector<std::string> PipelineConfig::Validate() const {
   return problems;
 }
 
+namespace {
+
+/// The colour skin mask brought into the depth frame over the hands' object search regions only
+/// (zero elsewhere): CV_8UC1 at depth size.
+cv::Mat SkinAtDepthAroundHands(const RgbdFrame& frame, const cv::Mat& skin_mask_color,
+                               const std::vector<HandResult>& hands, double search_radius_m) {
+  const cv::Rect frame_rect(0, 0, frame.depth.cols, frame.depth.rows);
+  cv::Rect roi;
+  for (const HandResult& hr : hands) {
+    const double z = hr.hand.palm_center_m.z;
+    const int r = (std::isfinite(z) && z > 0.05)
+                      ? static_cast<int>(std::ceil(frame.calibration.depth.fx * search_radius_m / z))
+                      : std::max(frame.depth.cols, frame.depth.rows);
+    const cv::Rect box(hr.hand.bbox_px.x - r, hr.hand.bbox_px.y - r, hr.hand.bbox_px.width + 2 * r,
+                       hr.hand.bbox_px.height + 2 * r);
+    roi = roi.empty() ? box : (roi | box);
+  }
+  roi &= frame_rect;
+  cv::Mat out = cv::Mat::zeros(frame.depth.size(), CV_8UC1);
+  if (roi.empty()) return out;
+  SkinMaskAtDepth(frame.depth, frame.depth_unit_m, frame.calibration, skin_mask_color, roi).copyTo(out(roi));
+  return out;
+}
+
+}  // namespace
+
 struct Pipeline::Impl {
   PipelineConfig config;
   HandSegmenter segmenter;
   std::optional<SkinDetector> skin;
   std::optional<GestureClassifier> classifier;
+  std::optional<ObjectClassifier> object_classifier;
+  ObjectSegmentParams object_segment;  ///< The model's when there is one.
   std::vector<std::string> pointing_gestures;
   std::optional<HandTracker> tracker;
   int processed = 0;
@@ -144,6 +178,13 @@ struct Pipeline::Impl {
     }
     if (config.classification.enabled && !config.classification.model.empty()) {
       classifier.emplace(LoadGestureModel(config.classification.model));
+    }
+    if (config.objects.enabled) {
+      object_segment = config.objects.segment;
+      if (!config.objects.model.empty()) {
+        object_classifier.emplace(LoadObjectModel(config.objects.model));
+        object_segment = object_classifier->model().segment;
+      }
     }
     pointing_gestures = SplitList(config.pointing.gestures);
     if (config.tracking.enabled) tracker.emplace(config.tracking.params);
@@ -249,6 +290,25 @@ FrameResult Pipeline::Analyze(const RgbdFrame& input) const {
       hr.frame_gesture_confidence = hr.hand.gesture_confidence;
     }
     result.timing_ms.classification = MsSince(t0);
+  }
+
+  if (cfg.objects.enabled && metric && !result.hands.empty()) {
+    const auto t0 = Clock::now();
+    ObjectContext ctx{.depth = frame.depth, .depth_unit_m = frame.depth_unit_m,
+                      .intrinsics = frame.calibration.depth, .skin_at_depth = {},
+                      .color_at_depth = result.registered_color};
+    if (!skin_mask.empty()) ctx.skin_at_depth = SkinAtDepthAroundHands(frame, skin_mask, result.hands,
+                                                                       impl_->object_segment.search_radius_m);
+    for (const HandResult& hr : result.hands) {
+      std::optional<DetectedObject> obj = SegmentHeldObject(ctx, hr.hand, impl_->object_segment);
+      if (!obj) continue;
+      if (impl_->object_classifier) {
+        impl_->object_classifier->Classify(ctx, *obj);
+        if (obj->confidence < cfg.objects.min_confidence) obj->category = "unknown";
+      }
+      result.objects.push_back({.object = std::move(*obj), .hand_track_id = 0});
+    }
+    result.timing_ms.objects = MsSince(t0);
   }
 
   if (cfg.pointing.enabled && metric) {
@@ -360,6 +420,11 @@ void Pipeline::Track(FrameResult& result) {
   // Rays are kept for pointing hands only (the smoothed gesture decides when there is one).
   for (HandResult& hr : result.hands) {
     if (hr.pointing && !im.Points(hr.hand.gesture, hr.hand.finger_count)) hr.pointing.reset();
+  }
+  for (ObjectResult& o : result.objects) {
+    for (const HandResult& hr : result.hands) {
+      if (hr.hand.id == o.object.hand_id) o.hand_track_id = hr.track_id;
+    }
   }
   for (PersonSummary& p : result.people) {
     p.hand_ids.clear();

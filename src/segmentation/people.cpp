@@ -102,16 +102,20 @@ void RemovePlanes(const cv::Mat& depth, const DepthScale& s, const PlaneRemovalP
   // Every available pixel: distance = z * (a * xn + b * yn + c) + d, xn per column, yn per row.
   std::vector<double> xn(size_t(depth.cols));
   for (int c = 0; c < depth.cols; ++c) xn[size_t(c)] = (c - s.k.cx) / s.k.fx;
+  // Branch-free (the same doubles and comparisons as a per-pixel test, so the same pixels), which
+  // the compiler vectorises: a pixel stays available unless it lies on a plane.
+  const double unit = s.unit_m, tol = p.inlier_m;
+  const double* X = xn.data();
   for (int r = 0; r < depth.rows; ++r) {
     const uint16_t* d = depth.ptr<uint16_t>(r);
     uint8_t* a = avail.ptr<uint8_t>(r);
     const double yn = (r - s.k.cy) / s.k.fy;
     for (const auto& pl : planes) {
-      const double row_term = pl[1] * yn + pl[2];
+      const double row_term = pl[1] * yn + pl[2], p0 = pl[0], p3 = pl[3];
       for (int c = 0; c < depth.cols; ++c) {
-        if (!a[c]) continue;
-        const double z = d[c] * s.unit_m;
-        if (std::abs(z * (pl[0] * xn[size_t(c)] + row_term) + pl[3]) < p.inlier_m) a[c] = 0;
+        const double z = d[c] * unit;
+        const bool on_plane = std::abs(z * (p0 * X[c] + row_term) + p3) < tol;
+        a[c] = on_plane ? uint8_t(0) : a[c];
       }
     }
   }
@@ -219,21 +223,26 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
   const size_t ncell = size_t(gr) * size_t(gc);
   const bool cell_table = size_t(nlb) * ncell <= (size_t(1) << 22);
   std::vector<int> cell_hist;
-  auto cell_of = [&](int r, int c) { return size_t(r / cell) * size_t(gc) + size_t(c / cell); };
-  auto layer_index = [&](uint16_t d) -> int {
-    if (d > max_d) return -1;
-    const int b = layer_bin[d];
-    return b < -1 || b > nbins ? -1 : b + 1;
-  };
+  // Cell of each column and of each row (no division per pixel).
+  std::vector<int> col_cell(size_t(depth.cols)), row_cell_base(size_t(depth.rows));
+  for (int c = 0; c < depth.cols; ++c) col_cell[size_t(c)] = c / cell;
+  for (int r = 0; r < depth.rows; ++r) row_cell_base[size_t(r)] = (r / cell) * gc;
+  // Layer index (layer bin + 1, or -1) of every 16-bit depth value: one lookup per pixel.
+  std::vector<int> layer_of(65536, -1);
+  for (int d = 0; d <= max_d; ++d) {
+    const int b = layer_bin[size_t(d)];
+    layer_of[size_t(d)] = b < -1 || b > nbins ? -1 : b + 1;
+  }
   if (cell_table) {
     cell_hist.assign(size_t(nlb) * ncell, 0);
     for (int r = 0; r < depth.rows; ++r) {
       const uint16_t* d = depth.ptr<uint16_t>(r);
       const uint8_t* m = inner.ptr<uint8_t>(r);
+      int* base = cell_hist.data() + row_cell_base[size_t(r)];
       for (int c = 0; c < depth.cols; ++c) {
         if (m[c]) continue;
-        const int li = layer_index(d[c]);
-        if (li >= 0) ++cell_hist[size_t(li) * ncell + cell_of(r, c)];
+        const int li = layer_of[d[c]];
+        if (li >= 0) ++base[size_t(li) * ncell + size_t(col_cell[size_t(c)])];
       }
     }
   }
@@ -243,10 +252,11 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
     for (int r = box.y; r < box.br().y; ++r) {
       const uint16_t* d = depth.ptr<uint16_t>(r);
       const uint8_t* m = inner.ptr<uint8_t>(r);
+      int* base = cell_hist.data() + row_cell_base[size_t(r)];
       for (int c = box.x; c < box.br().x; ++c) {
         if (m[c] != label) continue;
-        const int li = layer_index(d[c]);
-        if (li >= 0) --cell_hist[size_t(li) * ncell + cell_of(r, c)];
+        const int li = layer_of[d[c]];
+        if (li >= 0) --base[size_t(li) * ncell + size_t(col_cell[size_t(c)])];
       }
     }
   };
@@ -275,9 +285,9 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
       for (int r = 0; r < depth.rows; ++r) {
         const uint16_t* d = depth.ptr<uint16_t>(r);
         const uint8_t* m = inner.ptr<uint8_t>(r);
-        int* drow = density.data() + size_t(r / cell) * size_t(gc);
+        int* drow = density.data() + row_cell_base[size_t(r)];
         for (int c = 0; c < depth.cols; ++c)
-          if (!m[c] && d[c] >= dlo && d[c] < dhi) ++drow[c / cell];
+          if (!m[c] && d[c] >= dlo && d[c] < dhi) ++drow[col_cell[size_t(c)]];
       }
     }
     const auto best = std::max_element(density.begin(), density.end());

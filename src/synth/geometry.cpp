@@ -97,6 +97,12 @@ Primitive Primitive::WithLabels(int hand, int person) const {
   return p;
 }
 
+Primitive Primitive::WithObject(int object) const {
+  Primitive p = *this;
+  p.object_id = object;
+  return p;
+}
+
 Primitive Primitive::Transformed(const Extrinsics& e) const {
   Primitive p = *this;
   p.center_m = e.rotation * center_m + e.translation_m;
@@ -168,6 +174,7 @@ std::vector<std::string> Primitive::Validate() const {
   }
   if (hand_id < 0 || hand_id > 255) problems.push_back(name + ": hand_id must be 0..255");
   if (person_id < 0 || person_id > 255) problems.push_back(name + ": person_id must be 0..255");
+  if (object_id < 0 || object_id > 255) problems.push_back(name + ": object_id must be 0..255");
   return problems;
 }
 

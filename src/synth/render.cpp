@@ -306,8 +306,10 @@ std::vector<uchar> LabelTable(const Scene& scene, LabelKind kind) {
   std::vector<uchar> label(scene.primitives.size());
   for (size_t i = 0; i < label.size(); ++i) {
     const Primitive& p = scene.primitives[i];
-    label[i] =
-        static_cast<uchar>(std::clamp(kind == LabelKind::kHand ? p.hand_id : p.person_id, 0, 255));
+    const int value = kind == LabelKind::kHand     ? p.hand_id
+                      : kind == LabelKind::kPerson ? p.person_id
+                                                   : p.object_id;
+    label[i] = static_cast<uchar>(std::clamp(value, 0, 255));
   }
   return label;
 }
@@ -397,6 +399,12 @@ std::vector<std::string> Scene::Validate() const {
     if (h.id < 1 || h.id > 255)
       problems.push_back("hand id must be 1..255 (got " + std::to_string(h.id) + ")");
   }
+  for (const SceneObject& o : objects) {
+    for (const std::string& p : o.spec.Validate())
+      problems.push_back("object " + std::to_string(o.spec.id) + ": " + p);
+    if (o.hand_id < 0 || o.hand_id > 255)
+      problems.push_back("object hand_id must be 0..255 (got " + std::to_string(o.hand_id) + ")");
+  }
   return problems;
 }
 
@@ -418,6 +426,10 @@ Scene TransformScene(const Scene& scene, const Extrinsics& e) {
       point(g.tip_m[f]);
       dir(g.distal_direction[f]);
     }
+  }
+  for (SceneObject& o : out.objects) {
+    point(o.spec.center_m);
+    o.spec.rotation = e.rotation * o.spec.rotation;
   }
   return out;
 }
@@ -478,10 +490,12 @@ ColorRender RenderColor(const Scene& scene, const CameraIntrinsics& k) {
   const Shader shader(scene, k);
   const std::vector<uchar> hand_label = LabelTable(scene, LabelKind::kHand);
   const std::vector<uchar> person_label = LabelTable(scene, LabelKind::kPerson);
+  const std::vector<uchar> object_label = LabelTable(scene, LabelKind::kObject);
   ColorRender out;
   out.color.create(k.height, k.width, CV_8UC3);
   out.hand_mask.create(k.height, k.width, CV_8UC1);
   out.person_mask.create(k.height, k.width, CV_8UC1);
+  out.object_mask.create(k.height, k.width, CV_8UC1);
   const size_t band = static_cast<size_t>(kBandRows) * k.width;
   std::vector<double> z(band);
   std::vector<int> id(band);
@@ -493,6 +507,7 @@ ColorRender RenderColor(const Scene& scene, const CameraIntrinsics& k) {
       shader.Row(row, t.ZRow(row), t.IdRow(row), out.color.ptr<cv::Vec3b>(row));
       LabelRow(hand_label, t.IdRow(row), k.width, out.hand_mask.ptr<uchar>(row));
       LabelRow(person_label, t.IdRow(row), k.width, out.person_mask.ptr<uchar>(row));
+      LabelRow(object_label, t.IdRow(row), k.width, out.object_mask.ptr<uchar>(row));
     }
   }
   return out;

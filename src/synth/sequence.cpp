@@ -1,5 +1,6 @@
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "rgbdhand/error.h"
 #include "rgbdhand/synth.h"
@@ -70,6 +71,199 @@ struct Wave {
   }
 };
 
+// ---- Objects -----------------------------------------------------------------------------------
+
+/// Support function of a solid: the largest p . u over its points (u unit).
+double Support(const Primitive& p, const cv::Vec3d& u) {
+  switch (p.shape) {
+    case PrimitiveShape::kSphere:
+      return p.center_m.dot(u) + p.radius_m;
+    case PrimitiveShape::kCapsule:
+      return std::max(p.center_m.dot(u), p.end_m.dot(u)) + p.radius_m;
+    case PrimitiveShape::kEllipsoid: {
+      const cv::Vec3d l = p.rotation.t() * u;
+      return p.center_m.dot(u) +
+             std::sqrt(std::pow(p.size_m[0] * l[0], 2) + std::pow(p.size_m[1] * l[1], 2) +
+                       std::pow(p.size_m[2] * l[2], 2));
+    }
+    case PrimitiveShape::kBox: {
+      const cv::Vec3d l = p.rotation.t() * u;
+      return p.center_m.dot(u) + p.size_m[0] * std::abs(l[0]) + p.size_m[1] * std::abs(l[1]) +
+             p.size_m[2] * std::abs(l[2]);
+    }
+    case PrimitiveShape::kCylinder: {
+      const cv::Vec3d axis = p.rotation * cv::Vec3d(0, 1, 0);
+      const double au = axis.dot(u);
+      return p.center_m.dot(u) + p.half_height_m * std::abs(au) +
+             p.radius_m * std::sqrt(std::max(0.0, 1 - au * au));
+    }
+    case PrimitiveShape::kPlane:
+      break;
+  }
+  return std::numeric_limits<double>::infinity();
+}
+
+double Support(const std::vector<Primitive>& parts, const cv::Vec3d& u) {
+  double s = -std::numeric_limits<double>::infinity();
+  for (const Primitive& p : parts) s = std::max(s, Support(p, u));
+  return s;
+}
+
+/// Unit directions spread evenly over the sphere (Fibonacci lattice).
+const std::vector<cv::Vec3d>& SphereDirections() {
+  static const std::vector<cv::Vec3d> dirs = [] {
+    constexpr int kCount = 72;
+    std::vector<cv::Vec3d> d;
+    const double golden = kPi * (3.0 - std::sqrt(5.0));
+    for (int i = 0; i < kCount; ++i) {
+      const double y = 1.0 - 2.0 * (i + 0.5) / kCount;
+      const double r = std::sqrt(1.0 - y * y);
+      d.emplace_back(r * std::cos(golden * i), y, r * std::sin(golden * i));
+    }
+    return d;
+  }();
+  return dirs;
+}
+
+/// Points on the surfaces of (convex, bounded) solids: rays from outside towards each centre.
+std::vector<cv::Vec3d> SurfaceSamples(const std::vector<Primitive>& parts) {
+  std::vector<cv::Vec3d> out;
+  for (const Primitive& p : parts) {
+    const auto sphere = p.BoundingSphere();
+    if (!sphere) continue;
+    const double reach = 2 * sphere->second + 0.01;
+    for (const cv::Vec3d& d : SphereDirections()) {
+      const cv::Vec3d origin = sphere->first + reach * d;
+      if (const auto t = IntersectRay(p, origin, -d)) out.push_back(origin - *t * d);
+    }
+    // Edges and corners, which rays towards the centre rarely hit but which poke out first.
+    if (p.shape == PrimitiveShape::kBox) {
+      for (int i = 0; i < 27; ++i) {
+        const cv::Vec3d f(i % 3 - 1.0, (i / 3) % 3 - 1.0, i / 9 - 1.0);
+        if (std::abs(f[0]) + std::abs(f[1]) + std::abs(f[2]) < 2) continue;  // not on an edge
+        out.push_back(p.center_m + p.rotation * cv::Vec3d(f[0] * p.size_m[0], f[1] * p.size_m[1],
+                                                          f[2] * p.size_m[2]));
+      }
+    } else if (p.shape == PrimitiveShape::kCylinder) {
+      for (int i = 0; i < 24; ++i) {
+        const double a = i * kPi / 12;
+        for (const double end : {-1.0, 1.0}) {
+          out.push_back(p.center_m + p.rotation * cv::Vec3d(p.radius_m * std::cos(a),
+                                                            end * p.half_height_m,
+                                                            p.radius_m * std::sin(a)));
+        }
+      }
+    }
+  }
+  return out;
+}
+
+/// Clearance between an object (its primitives and surface samples, relative to `center`) and
+/// other solids: the smallest signed distance of an object surface sample to a solid, and of a
+/// capsule's axis (less its radius) to the object. Negative: they intersect.
+double Clearance(const std::vector<Primitive>& object_local, const std::vector<cv::Vec3d>& samples,
+                 const cv::Vec3d& center, double object_radius,
+                 const std::vector<const Primitive*>& solids) {
+  double d = std::numeric_limits<double>::infinity();
+  for (const Primitive* s : solids) {
+    const auto sphere = s->BoundingSphere();
+    if (!sphere) continue;
+    const double far = cv::norm(sphere->first - center) - sphere->second - object_radius;
+    if (far > d || far > 0.05) continue;  // cannot be the nearest, or far away
+    for (const cv::Vec3d& q : samples) d = std::min(d, SignedDistance(*s, center + q));
+    if (s->shape == PrimitiveShape::kCapsule) {
+      for (int i = 0; i <= 4; ++i) {
+        const cv::Vec3d a = s->center_m + (i / 4.0) * (s->end_m - s->center_m) - center;
+        for (const Primitive& o : object_local) d = std::min(d, SignedDistance(o, a) - s->radius_m);
+      }
+    }
+  }
+  return d;
+}
+
+/// A held object for one gesture segment: what is drawn once, the pose follows the hand.
+struct HeldObject {
+  ObjectSpec spec;     // category, size, colour, id; centre and rotation set per frame
+  double yaw_rad = 0;  // mug: offset from the away-from-the-hand direction, within +-60 deg
+  cv::Vec3d tilt_axis{1, 0, 0};
+  double tilt_rad = 0;     // up axis tilt from camera -y, <= 15 deg
+  double gap_m = 0.01;     // side surface to the hand's nearest parts
+  double behind_m = 0.02;  // nearest object surface behind the fist's nearest point, along z
+  double lift = 0;         // object centre above (-) or below (+) the palm centre, in heights
+};
+
+constexpr double kHeldTiltMaxDeg = 15;
+constexpr double kMugHandleYawMaxDeg = 60;
+
+/// Places a held object beside the fist (docs/synth.md, "Objects"): upright within the segment's
+/// tilt, on the thumb side (else the other side), its nearest surface `behind_m` behind the fist's
+/// nearest point along z, then slid sideways until its clearance to the hand is `gap_m`. The side
+/// is switched when the object would cut into an obstacle (the arm, the body, another hand).
+ObjectSpec PlaceHeldObject(const HeldObject& held, const HandGeometry& hand, HandSide side,
+                           const std::vector<const Primitive*>& obstacles) {
+  const cv::Vec3d y_h = cv::normalize(hand.palm_center_m - hand.wrist_m);
+  cv::Vec3d x_h = y_h.cross(hand.palm_normal);  // towards the thumb for a right hand
+  if (side == HandSide::kLeft) x_h = -x_h;
+  const double thumb_sign = x_h[0] >= 0 ? 1.0 : -1.0;
+  std::vector<const Primitive*> hand_parts;
+  for (const Primitive& p : hand.parts) hand_parts.push_back(&p);
+  const double hand_near_z = -Support(hand.parts, {0, 0, -1});
+
+  ObjectSpec best = held.spec;
+  double best_obstacle = -std::numeric_limits<double>::infinity();
+  // Candidates in order of preference: the thumb side, the other side; then each again turned by
+  // 90 degrees (a mug: its handle straight away from the hand), then raised until its bottom is
+  // near the palm centre (clear of the forearm below), for objects too deep or too long to clear
+  // the arm and body as drawn.
+  struct Candidate {
+    double sign, yaw_rad, lift;
+  };
+  const bool mug = held.spec.category == ObjectCategory::kMug;
+  const double turned = mug ? 0.0 : held.yaw_rad + 0.5 * kPi;
+  const Candidate candidates[] = {
+      {thumb_sign, held.yaw_rad, held.lift}, {-thumb_sign, held.yaw_rad, held.lift},
+      {thumb_sign, turned, held.lift},       {-thumb_sign, turned, held.lift},
+      {thumb_sign, held.yaw_rad, -0.45},     {-thumb_sign, held.yaw_rad, -0.45},
+      {thumb_sign, turned, -0.45},           {-thumb_sign, turned, -0.45}};
+  for (const Candidate& candidate : candidates) {
+    const double sign = candidate.sign;
+    const cv::Vec3d u(sign, 0, 0);
+    ObjectSpec spec = held.spec;
+    double yaw = candidate.yaw_rad;
+    if (mug && sign < 0) yaw += kPi;  // the handle (local +x) away from the hand
+    spec.rotation = AxisAngle(held.tilt_axis, held.tilt_rad) * Yaw(yaw);
+    spec.center_m = {0, 0, 0};
+    const std::vector<Primitive> local = ObjectPrimitives(spec);
+    const std::vector<cv::Vec3d> samples = SurfaceSamples(local);
+    double radius = 0;
+    for (const cv::Vec3d& q : samples) radius = std::max(radius, cv::norm(q));
+    cv::Vec3d c;
+    c[2] = hand_near_z + held.behind_m + Support(local, {0, 0, -1});
+    c[1] = hand.palm_center_m[1] + candidate.lift * spec.size_m[1];
+    // Start where the projections on u are `gap_m` apart (the true clearance is then >= gap_m),
+    // then slide towards the hand until the clearance is the gap.
+    const double hand_far = Support(hand.parts, u);
+    double t = hand_far + held.gap_m + Support(local, -u);
+    c[0] = sign * t;
+    cv::Vec3d placed = c;
+    for (int iteration = 0; iteration < 8; ++iteration) {
+      const double g = Clearance(local, samples, c, radius, hand_parts);
+      if (g >= 0.5 * held.gap_m) placed = c;
+      if (!std::isfinite(g) || std::abs(g - held.gap_m) < 0.001) break;
+      t -= g - held.gap_m;
+      c[0] = sign * t;
+    }
+    spec.center_m = placed;
+    const double obstacle = Clearance(local, samples, placed, radius, obstacles);
+    if (obstacle > 0.002) return spec;
+    if (obstacle > best_obstacle) {
+      best_obstacle = obstacle;
+      best = spec;
+    }
+  }
+  return best;
+}
+
 struct Segment {
   double start_s = 0;
   Gesture gesture = Gesture::kOpen;
@@ -85,6 +279,8 @@ struct HandTrack {
   double roll_rad = 0, tilt_rad = 0, tilt_axis_rad = 0;
   Wave path[3], roll_wave, tilt_wave;
   std::vector<Segment> segments;
+  bool holds_object = false;     // ObjectMode::kHeld: a fist holding held[k] in segment k
+  std::vector<HeldObject> held;  // parallel to segments
 };
 
 struct PersonTrack {
@@ -100,6 +296,25 @@ std::string ToString(MotionMode mode) { return mode == MotionMode::kStatic ? "st
 std::optional<MotionMode> MotionModeFromString(std::string_view name) {
   if (name == "static") return MotionMode::kStatic;
   if (name == "path") return MotionMode::kPath;
+  return std::nullopt;
+}
+
+std::string ToString(ObjectMode mode) {
+  switch (mode) {
+    case ObjectMode::kNone:
+      return "none";
+    case ObjectMode::kHeld:
+      return "held";
+    case ObjectMode::kTable:
+      return "table";
+  }
+  return "unknown";
+}
+
+std::optional<ObjectMode> ObjectModeFromString(std::string_view name) {
+  if (name == "none") return ObjectMode::kNone;
+  if (name == "held") return ObjectMode::kHeld;
+  if (name == "table") return ObjectMode::kTable;
   return std::nullopt;
 }
 
@@ -140,6 +355,14 @@ std::vector<std::string> SynthParams::Validate() const {
   range(transition_s >= 0 && transition_s < gesture_min_s,
         "transition_s must be in [0, gesture_min_s)");
   range(clutter_objects >= 0 && clutter_objects <= 30, "clutter_objects must be in [0, 30]");
+  range(
+      objects == ObjectMode::kNone || objects == ObjectMode::kHeld || objects == ObjectMode::kTable,
+      "objects must be none, held or table");
+  for (ObjectCategory c : object_categories) {
+    range(static_cast<int>(c) >= 0 && static_cast<int>(c) < kObjectCategoryCount,
+          "object_categories holds an unknown category (" + std::to_string(static_cast<int>(c)) +
+              ")");
+  }
   for (const std::string& s : hand_dimensions.Validate()) p.push_back(s);
   return p;
 }
@@ -171,12 +394,29 @@ FrameGroundTruth ComputeGroundTruth(const Scene& scene, const RenderedView& dept
   FrameGroundTruth gt;
   const int n_prims = static_cast<int>(scene.primitives.size());
   std::vector<int> area(256, 0);
+  std::vector<int> object_area(256, 0);
   for (int row = 0; row < k.height; ++row) {
     const int* id = depth_view.primitive.ptr<int>(row);
     for (int col = 0; col < k.width; ++col) {
-      if (id[col] >= 0 && id[col] < n_prims)
-        ++area[std::clamp(scene.primitives[id[col]].hand_id, 0, 255)];
+      if (id[col] >= 0 && id[col] < n_prims) {
+        const Primitive& p = scene.primitives[id[col]];
+        ++area[std::clamp(p.hand_id, 0, 255)];
+        ++object_area[std::clamp(p.object_id, 0, 255)];
+      }
     }
+  }
+  for (const SceneObject& o : scene.objects) {
+    ObjectGroundTruth g;
+    g.id = o.spec.id;
+    g.category = o.spec.category;
+    g.hand_id = o.hand_id;
+    g.center_m = o.spec.center_m;
+    const cv::Point2d px = Project(k, cv::Point3d(g.center_m));
+    g.center_px = {px.y, px.x};
+    g.distance_m = cv::norm(g.center_m);
+    g.size_m = o.spec.size_m;
+    g.mask_area_px = object_area[std::clamp(o.spec.id, 0, 255)];
+    gt.objects.push_back(g);
   }
   for (const SceneHand& h : scene.hands) {
     HandGroundTruth g;
@@ -235,6 +475,8 @@ SynthFrame RenderFrame(const Scene& scene, const Scene& color_scene,
   out.person_mask = LabelImage(scene, out.depth_view, LabelKind::kPerson);
   out.hand_mask_color = color.hand_mask;
   out.person_mask_color = color.person_mask;
+  out.object_mask = LabelImage(scene, out.depth_view, LabelKind::kObject);
+  out.object_mask_color = color.object_mask;
   out.ground_truth = ComputeGroundTruth(scene, out.depth_view, calibration.depth);
   return out;
 }
@@ -251,8 +493,18 @@ struct SynthSequence::Impl {
   std::vector<HandTrack> hands;
   int64_t color_offset_us = 0;
 
+  // The table top (BuildRoom): centre of its upper surface, rotation, half extents (x, z), and the
+  // footprints (centre, radius) of the clutter standing on it.
+  cv::Vec3d table_top_m{0, 0, 0};
+  cv::Matx33d table_rotation = cv::Matx33d::eye();
+  double table_half_x_m = 0.5, table_half_z_m = 0.35;
+  std::vector<std::pair<cv::Vec3d, double>> table_clutter;
+
   void BuildRoom(SynthRng& rng, double farthest_person_z);
   void BuildPeople(SynthRng& rng);
+  void DrawHeldObjects(SynthRng& rng);
+  void PlaceTableObjects(SynthRng& rng);
+  static size_t SegmentAt(const HandTrack& h, double t);
   HandJoints JointsAt(const HandTrack& h, double t, Gesture* gesture, bool* in_transition) const;
 };
 
@@ -285,6 +537,10 @@ void SynthSequence::Impl::BuildRoom(SynthRng& rng, double farthest_person_z) {
   const double table_top_y = camera_height - 0.75;
   const cv::Matx33d table_rot = Yaw(rng.Uniform(-0.3, 0.3));
   const cv::Vec3d half{0.5, 0.02, 0.35};
+  table_top_m = {table_x, table_top_y - half[1], table_z};
+  table_rotation = table_rot;
+  table_half_x_m = half[0];
+  table_half_z_m = half[2];
   const cv::Vec3f table_color = Jitter(kWood, 0.05, rng);
   prims.push_back(
       Primitive::Box({table_x, table_top_y, table_z}, table_rot, half).WithAlbedo(table_color));
@@ -304,6 +560,7 @@ void SynthSequence::Impl::BuildRoom(SynthRng& rng, double farthest_person_z) {
     if (on_table) {
       base = cv::Vec3d(table_x, table_top_y - 0.02, table_z) +
              table_rot * cv::Vec3d(rng.Uniform(-0.4, 0.4), 0, rng.Uniform(-0.28, 0.28));
+      table_clutter.emplace_back(base, 0.5 * std::hypot(w, d));
     } else {
       const double fx =
           rng.Bernoulli(0.5) ? rng.Uniform(1.0, right_x - 0.3) : rng.Uniform(left_x + 0.3, -1.0);
@@ -386,18 +643,21 @@ void SynthSequence::Impl::BuildPeople(SynthRng& rng) {
       for (Wave& w : h.path) w = Wave::Random(0.1, rng);
       h.roll_wave = Wave::Random(15 * kDeg, rng);
       h.tilt_wave = Wave::Random(params.out_of_plane_cone_deg * kDeg * 0.2, rng);
-      // Gesture schedule.
+      // Gesture schedule. A hand holding an object keeps a fist.
+      h.holds_object = params.objects == ObjectMode::kHeld && hi == 0;
+      const std::vector<Gesture> fist_only{Gesture::kFist};
+      const std::vector<Gesture>& hand_gestures = h.holds_object ? fist_only : gestures;
       double t = 0;
       int previous = -1;
       const double sigma = params.joint_noise_deg * kDeg;
       while (t < duration_s) {
-        int gi = rng.UniformInt(0, static_cast<int>(gestures.size()) - 1);
-        if (gestures.size() > 1 && gi == previous)
-          gi = (gi + 1 + rng.UniformInt(0, static_cast<int>(gestures.size()) - 2)) %
-               static_cast<int>(gestures.size());
+        int gi = rng.UniformInt(0, static_cast<int>(hand_gestures.size()) - 1);
+        if (hand_gestures.size() > 1 && gi == previous)
+          gi = (gi + 1 + rng.UniformInt(0, static_cast<int>(hand_gestures.size()) - 2)) %
+               static_cast<int>(hand_gestures.size());
         Segment seg;
         seg.start_s = t;
-        seg.gesture = gestures[gi];
+        seg.gesture = hand_gestures[gi];
         seg.joints = PerturbJoints(GestureJoints(seg.gesture), sigma, rng);
         h.segments.push_back(seg);
         previous = gi;
@@ -412,10 +672,95 @@ void SynthSequence::Impl::BuildPeople(SynthRng& rng) {
   }
 }
 
-HandJoints SynthSequence::Impl::JointsAt(const HandTrack& h, double t, Gesture* gesture,
-                                         bool* in_transition) const {
+void SynthSequence::Impl::DrawHeldObjects(SynthRng& rng) {
+  const std::vector<ObjectCategory> categories =
+      params.object_categories.empty() ? AllObjectCategories() : params.object_categories;
+  const int n = static_cast<int>(categories.size());
+  for (HandTrack& h : hands) {
+    if (!h.holds_object) continue;
+    int previous = -1;
+    for (size_t k = 0; k < h.segments.size(); ++k) {
+      // Uniform over the categories, never the same twice in a row (as gestures).
+      int ci = rng.UniformInt(0, n - 1);
+      if (n > 1 && ci == previous) ci = (ci + 1 + rng.UniformInt(0, n - 2)) % n;
+      previous = ci;
+      HeldObject o;
+      o.spec = RandomObjectSpec(categories[ci], rng);
+      o.spec.id = h.person_index + 1;
+      if (o.spec.category == ObjectCategory::kMug) {
+        o.yaw_rad = rng.Uniform(-kMugHandleYawMaxDeg, kMugHandleYawMaxDeg) * kDeg;
+      } else {
+        o.yaw_rad = rng.Uniform(-kPi, kPi);
+      }
+      const double axis_angle = rng.Uniform(0, 2 * kPi);
+      o.tilt_axis = {std::cos(axis_angle), 0, std::sin(axis_angle)};
+      o.tilt_rad = rng.Uniform(0, kHeldTiltMaxDeg) * kDeg;
+      o.gap_m = rng.Uniform(0.006, 0.014);
+      o.behind_m = rng.Uniform(0.016, 0.029);
+      o.lift = rng.Uniform(-0.2, 0.2);
+      h.held.push_back(o);
+    }
+  }
+}
+
+void SynthSequence::Impl::PlaceTableObjects(SynthRng& rng) {
+  const std::vector<ObjectCategory> categories =
+      params.object_categories.empty() ? AllObjectCategories() : params.object_categories;
+  const int count = rng.UniformInt(2, 4);
+  std::vector<std::pair<cv::Vec3d, double>> placed;  // footprints (centre, radius)
+  constexpr double kSpacingM = 0.01;
+  for (int i = 0; i < count; ++i) {
+    ObjectSpec spec = RandomObjectSpec(
+        categories[rng.UniformInt(0, static_cast<int>(categories.size()) - 1)], rng);
+    spec.id = static_cast<int>(placed.size()) + 1;
+    const double yaw = rng.Uniform(-kPi, kPi);
+    double footprint = 0.5 * std::hypot(spec.size_m[0], spec.size_m[2]);
+    if (spec.category == ObjectCategory::kBook) {
+      // Books lie flat: the thickness (local z) becomes the height.
+      spec.rotation = table_rotation * Yaw(yaw) * AxisAngle({1, 0, 0}, 0.5 * kPi);
+      footprint = 0.5 * std::hypot(spec.size_m[0], spec.size_m[1]);
+    } else {
+      spec.rotation = table_rotation * Yaw(yaw);
+    }
+    const double range_x = std::max(0.0, table_half_x_m - footprint - 0.01);
+    const double range_z = std::max(0.0, table_half_z_m - footprint - 0.01);
+    // Bounding-box half extent along camera y: the top is horizontal, so this is the drop from the
+    // centre to the bottom.
+    double half_down = 0;
+    for (int a = 0; a < 3; ++a) half_down += 0.5 * std::abs(spec.rotation(1, a)) * spec.size_m[a];
+    bool ok = false;
+    cv::Vec3d center;
+    // First clear of the clutter too, then clear of the other objects only.
+    for (int attempt = 0; attempt < 200 && !ok; ++attempt) {
+      const bool avoid_clutter = attempt < 100;
+      center = table_top_m + table_rotation * cv::Vec3d(rng.Uniform(-range_x, range_x), 0,
+                                                        rng.Uniform(-range_z, range_z));
+      ok = true;
+      const auto clear = [&](const std::pair<cv::Vec3d, double>& f) {
+        const cv::Vec3d d = f.first - center;
+        return std::hypot(d[0], d[2]) >= f.second + footprint + kSpacingM;
+      };
+      for (const auto& f : placed) ok = ok && clear(f);
+      if (avoid_clutter)
+        for (const auto& f : table_clutter) ok = ok && clear(f);
+    }
+    if (!ok) continue;
+    center[1] = table_top_m[1] - half_down;
+    spec.center_m = center;
+    placed.emplace_back(center, footprint);
+    AddObject(room, spec, 0);
+  }
+}
+
+size_t SynthSequence::Impl::SegmentAt(const HandTrack& h, double t) {
   size_t k = 0;
   while (k + 1 < h.segments.size() && h.segments[k + 1].start_s <= t) ++k;
+  return k;
+}
+
+HandJoints SynthSequence::Impl::JointsAt(const HandTrack& h, double t, Gesture* gesture,
+                                         bool* in_transition) const {
+  const size_t k = SegmentAt(h, t);
   const Segment& seg = h.segments[k];
   *gesture = seg.gesture;
   *in_transition = false;
@@ -450,6 +795,13 @@ SynthSequence::SynthSequence(const SynthParams& params, const RgbdCalibration& c
     // Free-mode wrists were drawn in absolute camera y; store them relative to the floor.
     for (HandTrack& h : impl->hands)
       h.wrist_offset_m[1] -= impl->people[h.person_index].spec.feet_m[1];
+  }
+  if (params.objects == ObjectMode::kHeld) {
+    SynthRng object_rng = SynthRng::Derive(seed, 7);
+    impl->DrawHeldObjects(object_rng);
+  } else if (params.objects == ObjectMode::kTable) {
+    SynthRng object_rng = SynthRng::Derive(seed, 8);
+    impl->PlaceTableObjects(object_rng);
   }
   SynthRng time_rng = SynthRng::Derive(seed, 3);
   impl->color_offset_us = static_cast<int64_t>(
@@ -516,6 +868,18 @@ Scene SynthSequence::SceneAt(double time_s) const {
     specs[h.person_index].raised_hands[h.side == HandSide::kLeft ? 0 : 1] = hand.geometry;
   }
   for (const PersonSpec& spec : specs) AddPerson(scene, spec);
+  // Held objects go in once the arms and bodies they must not cut into are there.
+  for (size_t hi = 0; hi < m.hands.size(); ++hi) {
+    const HandTrack& h = m.hands[hi];
+    if (!h.holds_object) continue;
+    const SceneHand& hand = scene.hands[hi];
+    std::vector<const Primitive*> obstacles;
+    for (const Primitive& p : scene.primitives) {
+      if (p.person_id > 0 && p.hand_id != h.id) obstacles.push_back(&p);
+    }
+    const HeldObject& held = h.held[Impl::SegmentAt(h, time_s)];
+    AddObject(scene, PlaceHeldObject(held, hand.geometry, h.side, obstacles), h.id);
+  }
   return scene;
 }
 

@@ -1,0 +1,393 @@
+// Objects held in the hand (issue 9): segmentation next to a hand, centre and distance, features,
+// the linear SVM, model files and the train/eval objects commands.
+
+#include <cmath>
+#include <fstream>
+#include <random>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "rgbdhand/camera.h"
+#include "rgbdhand/error.h"
+#include "rgbdhand/object_model_io.h"
+#include "rgbdhand/objects.h"
+#include "rgbdhand/synth_render.h"
+#include "support/cli_runner.h"
+#include "support/error_of.h"
+#include "support/temp_dir.h"
+
+namespace rgbdhand {
+namespace {
+
+using ::testing::HasSubstr;
+namespace fs = std::filesystem;
+
+// ---- a scene built from primitives: a fist-sized box (hand 1), a forearm below it (labelled hand
+// 2 so it stays out of the hand mask), a wall behind, optionally an object and a table -----------
+
+struct TestScene {
+  CameraIntrinsics k = PresetCalibration(CameraPreset::kKinectV2).depth;
+  cv::Mat depth;          // CV_16UC1 mm
+  cv::Mat object_mask;    // 255 = the object's pixels
+  cv::Mat forearm_mask;   // 255 = forearm pixels
+  cv::Mat wall_mask;
+  cv::Mat table_mask;
+  HandObservation hand;
+  cv::Point3d object_center_m{0, 0, 0};
+};
+
+struct SceneOptions {
+  bool object = true;
+  bool cylinder = false;      // a cylinder (r 4 cm) instead of the box
+  bool disc = false;          // ... a wide flat one (r 8 cm, 5 cm high), bowl-like
+  bool forearm = true;
+  bool table = false;         // the hand rests on a table top instead of holding anything
+  double roll_deg = 0;        // the object rolled in the image plane about its centre
+  double depth_m = 1.5;       // the fist's front
+  double object_dx_m = 0.08;  // the object's centre beside the fist's centre
+};
+
+TestScene MakeScene(const SceneOptions& o) {
+  TestScene t;
+  Scene s;
+  const double z = o.depth_m;
+  const double hy = o.table ? 0.30 : 0.0;  // on a table the hand is lower in the image
+  s.primitives.push_back(Primitive::Plane({0, 0, z + 1.5}, {0, 0, -1}));  // 0: wall
+  s.primitives.push_back(Primitive::Box({0, hy, z + 0.03}, cv::Matx33d::eye(), {0.045, 0.05, 0.03}).WithLabels(1, 1));
+  int object = -1, forearm = -1, table = -1;
+  if (o.forearm) {
+    forearm = static_cast<int>(s.primitives.size());
+    s.primitives.push_back(Primitive::Capsule({0, hy + 0.06, z + 0.04}, {0, hy + 0.32, z + 0.12}, 0.03).WithLabels(2, 1));
+  }
+  if (o.object) {
+    object = static_cast<int>(s.primitives.size());
+    const cv::Matx33d rot = AxisAngle({0, 0, 1}, o.roll_deg * CV_PI / 180);
+    if (o.cylinder) {
+      // front 2 cm behind the fist's front, touching its side
+      const double r = o.disc ? 0.08 : 0.04, hh = o.disc ? 0.025 : 0.08;
+      t.object_center_m = {0.045 + r, hy, z + 0.02 + r};
+      s.primitives.push_back(Primitive::Cylinder(cv::Vec3d(t.object_center_m.x, t.object_center_m.y, t.object_center_m.z),
+                                                 rot, r, hh));
+    } else {
+      t.object_center_m = {o.object_dx_m, hy, z + 0.02 + 0.03};
+      s.primitives.push_back(Primitive::Box(cv::Vec3d(t.object_center_m.x, t.object_center_m.y, t.object_center_m.z),
+                                            rot, {0.035, 0.075, 0.03}));
+    }
+  }
+  if (o.table) {
+    table = static_cast<int>(s.primitives.size());
+    s.primitives.push_back(Primitive::Box({0, hy + 0.05 + 0.01, z + 0.3}, cv::Matx33d::eye(), {0.6, 0.01, 0.5}));
+  }
+  const RenderedView v = RasterizeScene(s, t.k);
+  t.depth = MakeDepthImage(s, v, t.k, 0.001, NoDepthNoise(), 1);
+  t.object_mask = v.primitive == object;
+  t.forearm_mask = v.primitive == forearm;
+  t.wall_mask = v.primitive == 0;
+  t.table_mask = v.primitive == table;
+  const cv::Mat hand_mask = v.primitive == 1;
+  HandObservation& h = t.hand;
+  h.id = 1;
+  h.bbox_px = cv::boundingRect(hand_mask);
+  h.mask = hand_mask(h.bbox_px).clone();
+  h.area_px = cv::countNonZero(h.mask);
+  const cv::Moments m = cv::moments(h.mask, true);
+  h.palm_center_px = {h.bbox_px.x + m.m10 / m.m00, h.bbox_px.y + m.m01 / m.m00};
+  h.metric = true;
+  h.palm_center_m = BackProject(t.k, h.palm_center_px.x, h.palm_center_px.y, z);
+  h.mean_depth_m = z;
+  h.axis_dir = {0, -1};
+  const cv::Point2d a = Project(t.k, {0.045, hy + 0.05, z}), b = Project(t.k, {-0.045, hy + 0.05, z});
+  h.wrist_a_px = a;
+  h.wrist_b_px = b;
+  h.wrist_found = o.forearm;
+  return t;
+}
+
+ObjectContext Ctx(const TestScene& t) {
+  return ObjectContext{.depth = t.depth, .depth_unit_m = 0.001, .intrinsics = t.k, .skin_at_depth = {},
+                       .color_at_depth = {}};
+}
+
+cv::Mat FullMask(const DetectedObject& d, cv::Size size) {
+  cv::Mat full = cv::Mat::zeros(size, CV_8UC1);
+  d.mask.copyTo(full(d.bbox_px));
+  return full;
+}
+
+double IoU(const cv::Mat& a, const cv::Mat& b) {
+  const double i = cv::countNonZero(a & b), u = cv::countNonZero(a | b);
+  return u > 0 ? i / u : 0;
+}
+
+TEST(Objects, SegmentsBoxHeldBesideHand) {
+  const TestScene t = MakeScene({});
+  const cv::Mat depth_before = t.depth.clone();
+  const std::optional<DetectedObject> d = SegmentHeldObject(Ctx(t), t.hand);
+  ASSERT_TRUE(d.has_value());
+  EXPECT_EQ(d->hand_id, 1);
+  const cv::Mat full = FullMask(*d, t.depth.size());
+  EXPECT_GE(IoU(full, t.object_mask), 0.8);
+  cv::Mat hand_full = cv::Mat::zeros(t.depth.size(), CV_8UC1);
+  t.hand.mask.copyTo(hand_full(t.hand.bbox_px));
+  EXPECT_EQ(cv::countNonZero(full & hand_full), 0) << "the hand's pixels are not the object's";
+  EXPECT_EQ(cv::countNonZero(full & t.wall_mask), 0) << "the wall behind is not the object";
+  ASSERT_GT(cv::countNonZero(t.forearm_mask), 100);
+  EXPECT_LT(cv::countNonZero(full & t.forearm_mask), 5) << "the forearm beyond the wrist is excluded";
+  EXPECT_EQ(d->area_px, cv::countNonZero(d->mask));
+  EXPECT_NEAR(d->extent_m[0], 0.07, 0.012);
+  EXPECT_NEAR(d->extent_m[1], 0.15, 0.02);
+  EXPECT_EQ(cv::countNonZero(t.depth != depth_before), 0) << "the input is not modified";
+}
+
+TEST(Objects, SkinMaskGivesBackObjectPixelsInsideTheHandMask) {
+  TestScene t = MakeScene({});
+  // The hand segmentation swallowed part of the object: widen the hand mask over it; the skin mask
+  // says which pixels are really skin.
+  cv::Mat hand_full = cv::Mat::zeros(t.depth.size(), CV_8UC1);
+  t.hand.mask.copyTo(hand_full(t.hand.bbox_px));
+  const cv::Mat skin = hand_full.clone();
+  const cv::Rect grown(t.hand.bbox_px.x, t.hand.bbox_px.y, t.hand.bbox_px.width + 12, t.hand.bbox_px.height);
+  hand_full(grown).setTo(255, (t.depth(grown) > 0) & (t.depth(grown) < 1600));
+  t.hand.bbox_px = grown;
+  t.hand.mask = hand_full(grown).clone();
+  const ObjectContext without = Ctx(t);
+  ObjectContext with = Ctx(t);
+  with.skin_at_depth = skin;
+  const auto a = SegmentHeldObject(without, t.hand, {});
+  const auto b = SegmentHeldObject(with, t.hand, {.skin_dilate_px = 0});
+  ASSERT_TRUE(b.has_value());
+  EXPECT_GE(IoU(FullMask(*b, t.depth.size()), t.object_mask), 0.8);
+  if (a) {
+    EXPECT_LT(a->area_px, b->area_px);
+  }
+  EXPECT_EQ(cv::countNonZero(FullMask(*b, t.depth.size()) & skin), 0) << "skin pixels are never the object's";
+}
+
+TEST(Objects, BareHandGivesNoObject) {
+  const TestScene t = MakeScene({.object = false});
+  EXPECT_FALSE(SegmentHeldObject(Ctx(t), t.hand).has_value());
+}
+
+TEST(Objects, SupportingPlaneIsNotAnObject) {
+  const TestScene t = MakeScene({.object = false, .forearm = false, .table = true});
+  ASSERT_GT(cv::countNonZero(t.table_mask), 2000);
+  const auto d = SegmentHeldObject(Ctx(t), t.hand, {.forearm_half_width_m = 0});  // planes only
+  EXPECT_FALSE(SegmentHeldObject(Ctx(t), t.hand).has_value()) << "the defaults";
+  if (d) {
+    EXPECT_LT(cv::countNonZero(FullMask(*d, t.depth.size()) & t.table_mask), 0.2 * d->area_px);
+  }
+  // Without the plane removal the table top is taken (so the test sees the removal work).
+  const auto raw =
+      SegmentHeldObject(Ctx(t), t.hand, {.forearm_half_width_m = 0, .max_area_m2 = 10, .remove_planes = false});
+  ASSERT_TRUE(raw.has_value());
+  EXPECT_GT(cv::countNonZero(FullMask(*raw, t.depth.size()) & t.table_mask), 0.8 * raw->area_px);
+  EXPECT_FALSE(d.has_value());
+}
+
+TEST(Objects, CylinderCentreAndDistanceWithinOneCentimetre) {
+  for (const double z : {1.2, 2.0, 2.8}) {
+    const TestScene t = MakeScene({.cylinder = true, .depth_m = z});
+    const auto d = SegmentHeldObject(Ctx(t), t.hand);
+    ASSERT_TRUE(d.has_value()) << z;
+    const cv::Point3d c = t.object_center_m;
+    EXPECT_LT(cv::norm(d->center_m - c), 0.01) << "category-free centre at " << z;
+    EXPECT_NEAR(d->distance_m, cv::norm(c), 0.01) << z;
+    EXPECT_LT(d->surface_center_m.z, c.z - 0.02) << "the visible surface is in front of the centre";
+    // The category's depth model (a cup is round): the same within 6 mm.
+    const double push = ObjectCenterPushM("cup", d->extent_m[0], 0.8);
+    const cv::Point3d s = d->surface_center_m;
+    const cv::Point3d cup = s + s * (push / cv::norm(s));
+    EXPECT_LT(cv::norm(cup - c), 0.006) << z;
+    EXPECT_NEAR(d->extent_m[0], 0.08, 0.012) << z;
+    const cv::Point2d pc = Project(t.k, d->center_m);
+    EXPECT_NEAR(d->center_px.x, pc.x, 1e-6);
+  }
+}
+
+TEST(Objects, FeaturesHaveFixedLengthAndAreRotationNormalised) {
+  const ObjectFeatureParams p;
+  const int n = p.Length();
+  ASSERT_GT(n, 100);
+  auto features = [&](double roll, const ObjectFeatureParams& fp, bool disc = false) {
+    const TestScene t = MakeScene({.cylinder = disc, .disc = disc, .forearm = false, .roll_deg = roll, .depth_m = 1.2});
+    const auto d = ObjectFromMask(Ctx(t), t.object_mask, 1);
+    EXPECT_TRUE(d.has_value());
+    const std::vector<float> f = ObjectFeatures(Ctx(t), *d, fp);
+    EXPECT_EQ(static_cast<int>(f.size()), fp.Length());
+    return f;
+  };
+  auto dist = [](const std::vector<float>& a, const std::vector<float>& b) {
+    double s = 0;
+    for (size_t i = 0; i + 6 < a.size(); ++i) s += (a[i] - b[i]) * (a[i] - b[i]);  // HOG part
+    return std::sqrt(s);
+  };
+  ObjectFeatureParams fixed = p;
+  fixed.rotate = false;
+  const auto up = features(0, p), rolled = features(28, p);
+  const auto up_fixed = features(0, fixed), rolled_fixed = features(28, fixed);
+  EXPECT_LT(dist(up, rolled), 0.75 * dist(up_fixed, rolled_fixed)) << "rotating the crop makes them closer";
+  const auto other = features(0, p, true);
+  EXPECT_LT(dist(up, rolled), dist(up, other)) << "a rolled box is nearer to the box than a flat disc is";
+  // The metric part does not depend on the roll either.
+  EXPECT_NEAR(up[static_cast<size_t>(n - 6)], rolled[static_cast<size_t>(n - 6)], 0.012);
+}
+
+// Three separable clusters in feature space.
+void Clusters(int dims, int per_class, uint32_t seed, std::vector<std::vector<float>>& x,
+              std::vector<std::string>& y) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> noise(0.f, 0.3f);
+  const std::vector<std::string> names = {"cup", "box", "book"};
+  for (int c = 0; c < 3; ++c) {
+    for (int i = 0; i < per_class; ++i) {
+      std::vector<float> v(static_cast<size_t>(dims));
+      for (int j = 0; j < dims; ++j) v[static_cast<size_t>(j)] = noise(rng) + ((j % 3) == c ? 1.0f : 0.0f);
+      x.push_back(v);
+      y.push_back(names[static_cast<size_t>(c)]);
+    }
+  }
+}
+
+ObjectModel TrainSmall() {
+  const ObjectFeatureParams fp{.window_px = 16, .cell_px = 8, .bins = 4};
+  std::vector<std::vector<float>> x;
+  std::vector<std::string> y;
+  Clusters(fp.Length(), 20, 1, x, y);
+  return TrainObjectClassifier(x, y, fp, {});
+}
+
+TEST(Objects, TrainsSeparableClusters) {
+  const ObjectModel m = TrainSmall();
+  EXPECT_EQ(m.labels, (std::vector<std::string>{"book", "box", "cup"}));
+  EXPECT_DOUBLE_EQ(m.training_accuracy, 1.0);
+  const ObjectClassifier clf(m);
+  std::vector<std::vector<float>> x;
+  std::vector<std::string> y;
+  Clusters(m.features.Length(), 10, 2, x, y);
+  int correct = 0;
+  for (size_t i = 0; i < x.size(); ++i) {
+    const ObjectPrediction p = clf.Predict(x[i]);
+    correct += p.label == y[i];
+    EXPECT_GT(p.confidence, 0.0);
+    EXPECT_LE(p.confidence, 1.0);
+    EXPECT_EQ(p.scores.size(), 3u);
+  }
+  EXPECT_EQ(correct, static_cast<int>(x.size()));
+  EXPECT_THROW(clf.Predict(std::vector<float>(3, 0.f)), InvalidArgument);
+}
+
+TEST(Objects, SaveLoadRoundTripGivesIdenticalPredictions) {
+  const test::TempDir dir("rgbdhand-objects");
+  const ObjectModel m = TrainSmall();
+  SaveObjectModel(dir / "m.yml", m);
+  const ObjectModel back = LoadObjectModel(dir / "m.yml");
+  EXPECT_EQ(back.labels, m.labels);
+  EXPECT_EQ(back.features.Length(), m.features.Length());
+  const ObjectClassifier a(m), b(back);
+  std::vector<std::vector<float>> x;
+  std::vector<std::string> y;
+  Clusters(m.features.Length(), 5, 3, x, y);
+  for (const auto& v : x) {
+    const ObjectPrediction pa = a.Predict(v), pb = b.Predict(v);
+    EXPECT_EQ(pa.label, pb.label);
+    for (size_t i = 0; i < pa.scores.size(); ++i) EXPECT_NEAR(pa.scores[i], pb.scores[i], 1e-5);
+  }
+  std::ifstream in(dir / "m.yml");
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_THAT(text, HasSubstr("rgbdhand-object-model"));
+  EXPECT_THAT(text, ::testing::Not(HasSubstr("base64")));
+}
+
+TEST(Objects, LoadObjectModelErrorsNameTheFile) {
+  const test::TempDir dir("rgbdhand-objects");
+  const fs::path missing = dir / "missing.yml";
+  EXPECT_THAT(test::ErrorOf<IoError>([&] { LoadObjectModel(missing); }), HasSubstr("missing.yml"));
+  const fs::path corrupt = dir / "corrupt.yml";
+  std::ofstream(corrupt) << "%YAML:1.0\n---\nformat: [[[\n";
+  EXPECT_THAT(test::ErrorOf<IoError>([&] { LoadObjectModel(corrupt); }), HasSubstr("corrupt.yml"));
+  const fs::path wrong = dir / "gesture.yml";
+  std::ofstream(wrong) << "%YAML:1.0\n---\nformat: rgbdhand-gesture-model\nversion: 1\n";
+  EXPECT_THAT(test::ErrorOf<IoError>([&] { LoadObjectModel(wrong); }), HasSubstr("gesture.yml"));
+  EXPECT_THAT(test::ErrorOf<IoError>([&] { LoadObjectModel(wrong); }), HasSubstr("not an object model"));
+  // A valid file with one weight row dropped.
+  const ObjectModel m = TrainSmall();
+  SaveObjectModel(dir / "ok.yml", m);
+  ObjectModel bad = m;
+  const fs::path truncated = dir / "truncated.yml";
+  {
+    std::ifstream in(dir / "ok.yml");
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const size_t at = text.find("rows: 3");
+    ASSERT_NE(at, std::string::npos);
+    text.replace(at, 7, "rows: 2");
+    std::ofstream(truncated) << text;
+  }
+  EXPECT_THAT(test::ErrorOf<IoError>([&] { LoadObjectModel(truncated); }), HasSubstr("truncated.yml"));
+}
+
+TEST(Objects, InvalidArgumentsThrow) {
+  const TestScene t = MakeScene({});
+  EXPECT_THROW(SegmentHeldObject(Ctx(t), t.hand, {.search_radius_m = -1}), InvalidArgument);
+  EXPECT_THROW(SegmentHeldObject(Ctx(t), t.hand, {.min_area_m2 = 0.5, .max_area_m2 = 0.1}), InvalidArgument);
+  const cv::Mat wrong(t.depth.size(), CV_32F, cv::Scalar(1));
+  const ObjectContext bad{.depth = wrong, .depth_unit_m = 0.001, .intrinsics = t.k, .skin_at_depth = {},
+                          .color_at_depth = {}};
+  EXPECT_THROW(SegmentHeldObject(bad, t.hand), InvalidArgument);
+  const ObjectContext relative{.depth = t.depth, .depth_unit_m = 0, .intrinsics = t.k, .skin_at_depth = {},
+                               .color_at_depth = {}};
+  EXPECT_THROW(SegmentHeldObject(relative, t.hand), InvalidArgument);
+  const auto d = SegmentHeldObject(Ctx(t), t.hand);
+  ASSERT_TRUE(d.has_value());
+  EXPECT_THROW(ObjectFeatures(Ctx(t), *d, {.window_px = 30}), InvalidArgument);
+  EXPECT_THROW(ObjectFeatures(Ctx(t), *d, {.edge_channel = true}), InvalidArgument) << "edges need colour";
+  EXPECT_THROW(ObjectFeatures(Ctx(t), DetectedObject{}, {}), InvalidArgument);
+  EXPECT_THROW(TrainObjectClassifier({{1.f}}, {"a"}, {}, {}), InvalidArgument);
+  EXPECT_THROW(ObjectClassifier(ObjectModel{}), InvalidArgument);
+}
+
+// ---- the commands -----------------------------------------------------------------------------
+
+TEST(Objects, CliTrainAndEvalObjects) {
+  const test::TempDir dir("rgbdhand-objects-cli");
+  const std::string model = test::ShellQuote(dir / "m.yml");
+  const test::CliResult train =
+      test::RunCli("--quiet train objects --frames 12 --frame-step 25 --seed 1 --out " + model);
+  ASSERT_EQ(train.code, 0) << train.out;
+  EXPECT_THAT(train.out, HasSubstr("training accuracy"));
+  ASSERT_TRUE(fs::exists(dir / "m.yml"));
+  const test::CliResult eval = test::RunCli("--quiet eval objects --frames 3 --frame-step 20 --seed 2 --model " +
+                                            model + " --json " + test::ShellQuote(dir / "e.json") + " --heatmap " +
+                                            test::ShellQuote(dir / "h.png"));
+  ASSERT_EQ(eval.code, 0) << eval.out;
+  EXPECT_THAT(eval.out, HasSubstr("category accuracy"));
+  EXPECT_THAT(eval.out, HasSubstr("confusion"));
+  EXPECT_THAT(eval.out, HasSubstr("ms per hand"));
+  std::ifstream in(dir / "e.json");
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_TRUE(j.contains("accuracy_matched"));
+  EXPECT_TRUE(j.contains("detection_rate"));
+  EXPECT_TRUE(j.contains("confusion"));
+  EXPECT_TRUE(fs::exists(dir / "h.png"));
+}
+
+TEST(Objects, CliExitCodes) {
+  const test::TempDir dir("rgbdhand-objects-cli");
+  EXPECT_EQ(test::RunCli("--quiet train objects --out " + test::ShellQuote(dir / "m.yml")).code, 2)
+      << "neither --frames nor --manifest";
+  EXPECT_EQ(test::RunCli("--quiet eval objects --frames 2").code, 2) << "no --model";
+  std::ofstream(dir / "bad.yml") << "not a model\n";
+  const test::CliResult bad = test::RunCli("--quiet eval objects --frames 1 --model " + test::ShellQuote(dir / "bad.yml"));
+  EXPECT_EQ(bad.code, 3) << bad.out;
+  EXPECT_THAT(bad.out, HasSubstr("bad.yml"));
+  std::ofstream(dir / "m.csv") << "depth,label\nd.png,cup\n";
+  const test::CliResult manifest = test::RunCli("--quiet train objects --manifest " + test::ShellQuote(dir / "m.csv") +
+                                                " --out " + test::ShellQuote(dir / "m.yml"));
+  EXPECT_EQ(manifest.code, 3) << manifest.out;
+  EXPECT_THAT(manifest.out, HasSubstr("m.csv:1"));
+}
+
+}  // namespace
+}  // namespace rgbdhand
