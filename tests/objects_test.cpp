@@ -354,11 +354,11 @@ TEST(Objects, CliTrainAndEvalObjects) {
   const test::TempDir dir("rgbdhand-objects-cli");
   const std::string model = test::ShellQuote(dir / "m.yml");
   const test::CliResult train =
-      test::RunCli("--quiet train objects --frames 12 --frame-step 25 --seed 1 --out " + model);
+      test::RunCli("--quiet train objects --frames 12 --frame-step 25 --seed 2 --out " + model);
   ASSERT_EQ(train.code, 0) << train.out;
   EXPECT_THAT(train.out, HasSubstr("training accuracy"));
   ASSERT_TRUE(fs::exists(dir / "m.yml"));
-  const test::CliResult eval = test::RunCli("--quiet eval objects --frames 3 --frame-step 20 --seed 2 --model " +
+  const test::CliResult eval = test::RunCli("--quiet eval objects --frames 3 --frame-step 20 --seed 3 --model " +
                                             model + " --json " + test::ShellQuote(dir / "e.json") + " --heatmap " +
                                             test::ShellQuote(dir / "h.png"));
   ASSERT_EQ(eval.code, 0) << eval.out;

@@ -52,7 +52,7 @@ struct SourceOptions {
 
 void AddSourceOptions(CLI::App& cmd, SourceOptions& o, uint64_t default_seed) {
   o.seed = default_seed;
-  cmd.add_option("--frames", o.frames, "Render this many synthetic held-object frames (noise on, Kinect v2)")
+  cmd.add_option("--frames", o.frames, "Render this many synthetic held-object frames (noise on, Kinect v2), in sequences of 20 with seeds derived from --seed (people 1 to 3 m away)")
       ->check(CLI::Range(1, 1000000));
   cmd.add_option("--seed", o.seed, "Seed of the synthetic frames")->capture_default_str();
   cmd.add_option("--people", o.people, "People per synthetic frame (1 or 2)")
@@ -82,8 +82,11 @@ class FrameProvider {
  public:
   explicit FrameProvider(const SourceOptions& o) {
     if (o.frames > 0) {
+      // Sequences of kSequenceFrames used frames each, every one with its own seed, so that people
+      // stand at every distance of the usable range (a person keeps about one distance within a
+      // sequence) and the same --seed always gives the same frames.
       SynthParams sp;
-      sp.frames = o.frames * o.frame_step;
+      sp.frames = std::min(o.frames, kSequenceFrames) * o.frame_step;
       step_ = o.frame_step;
       sp.people = o.people;
       sp.objects = ObjectMode::kHeld;
@@ -92,7 +95,10 @@ class FrameProvider {
       if (std::sscanf(o.color_size.c_str(), "%dx%d", &w, &h) != 2 || w < 16 || h < 16 || w > 8192 || h > 8192)
         throw UsageError("--color-size: expected WxH such as 960x540 (got '" + o.color_size + "')");
       calibration.color = ScaleIntrinsics(calibration.color, {w, h});
-      synth_.emplace(sp, calibration, o.seed);
+      for (int first = 0; first < o.frames; first += kSequenceFrames) {
+        const uint64_t seed = o.seed * 1000003ULL + static_cast<uint64_t>(first / kSequenceFrames);
+        synth_.emplace_back(sp, calibration, seed);
+      }
       size_ = o.frames;
     } else {
       if (o.input.empty()) throw UsageError("give an INPUT recording or --frames N");
@@ -106,8 +112,8 @@ class FrameProvider {
   int size() const { return size_; }
   SourceFrame Get(int i) const {
     SourceFrame out;
-    if (synth_) {
-      SynthFrame f = synth_->Render(i * step_);
+    if (!synth_.empty()) {
+      SynthFrame f = synth_[size_t(i / kSequenceFrames)].Render((i % kSequenceFrames) * step_);
       out.frame = std::move(f.frame);
       out.truth = std::move(f.ground_truth);
       out.object_mask = f.object_mask;
@@ -127,7 +133,8 @@ class FrameProvider {
   }
 
  private:
-  std::optional<SynthSequence> synth_;
+  static constexpr int kSequenceFrames = 20;
+  std::vector<SynthSequence> synth_;
   std::optional<RecordingReader> reader_;
   std::string input_;
   int size_ = 0;
