@@ -13,6 +13,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -96,6 +97,52 @@ struct ObjectFeatureParams {
   int Length() const;
   std::vector<std::string> Validate() const;
 };
+
+/// Every field of the object parameters with its name, once: f(name, field) for each, in order. The
+/// pipeline configuration (objects.segment.*) and the model files read and write through these, so a
+/// field cannot be written but not read, or appear in one and not the other. P is the params struct,
+/// const or not.
+template <class P, class F>
+  requires std::is_same_v<std::remove_const_t<P>, ObjectSegmentParams>
+void ForEachField(P& p, F&& f) {
+  f("search_radius_m", p.search_radius_m);
+  f("grow_step_m", p.grow_step_m);
+  f("touch_step_m", p.touch_step_m);
+  f("touch_gap_px", p.touch_gap_px);
+  f("max_behind_palm_m", p.max_behind_palm_m);
+  f("max_before_palm_m", p.max_before_palm_m);
+  f("forearm_half_width_m", p.forearm_half_width_m);
+  f("arm_inner_m", p.arm_inner_m);
+  f("arm_exit_fraction", p.arm_exit_fraction);
+  f("arm_exit_behind_m", p.arm_exit_behind_m);
+  f("arm_min_px", p.arm_min_px);
+  f("skin_dilate_px", p.skin_dilate_px);
+  f("open_px", p.open_px);
+  f("min_area_m2", p.min_area_m2);
+  f("max_area_m2", p.max_area_m2);
+  f("min_area_px", p.min_area_px);
+  f("remove_planes", p.remove_planes);
+  f("plane_inlier_m", p.plane_inlier_m);
+  f("plane_max_tilt_deg", p.plane_max_tilt_deg);
+  f("plane_min_area_m2", p.plane_min_area_m2);
+  f("plane_iterations", p.plane_iterations);
+  f("center_push_fraction", p.center_push_fraction);
+}
+template <class P, class F>
+  requires std::is_same_v<std::remove_const_t<P>, ObjectFeatureParams>
+void ForEachField(P& p, F&& f) {
+  f("window_px", p.window_px);
+  f("cell_px", p.cell_px);
+  f("bins", p.bins);
+  f("mask_channel", p.mask_channel);
+  f("depth_channel", p.depth_channel);
+  f("normal_channel", p.normal_channel);
+  f("edge_channel", p.edge_channel);
+  f("metric", p.metric);
+  f("rotate", p.rotate);
+  f("min_elongation", p.min_elongation);
+  f("depth_range_m", p.depth_range_m);
+}
 
 /// An object found next to a hand.
 struct DetectedObject {

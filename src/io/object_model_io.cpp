@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <map>
+#include <type_traits>
 #include <fstream>
 
 #include "io/csv.h"
@@ -30,71 +31,31 @@ void GetBool(const cv::FileNode& n, const char* key, bool& v) {
   v = i != 0;
 }
 
-void WriteSegment(cv::FileStorage& fs, const ObjectSegmentParams& p) {
-  fs << "segment" << "{";
-  fs << "search_radius_m" << p.search_radius_m << "grow_step_m" << p.grow_step_m << "touch_step_m"
-     << p.touch_step_m << "max_behind_palm_m" << p.max_behind_palm_m << "max_before_palm_m"
-     << p.max_before_palm_m << "forearm_half_width_m" << p.forearm_half_width_m
-     << "arm_inner_m" << p.arm_inner_m << "arm_exit_fraction" << p.arm_exit_fraction << "arm_exit_behind_m" << p.arm_exit_behind_m << "arm_min_px"
-     << p.arm_min_px << "touch_gap_px" << p.touch_gap_px << "skin_dilate_px" << p.skin_dilate_px
-     << "open_px" << p.open_px << "min_area_m2" << p.min_area_m2 << "max_area_m2" << p.max_area_m2
-     << "min_area_px" << p.min_area_px << "remove_planes" << int(p.remove_planes) << "plane_inlier_m"
-     << p.plane_inlier_m << "plane_max_tilt_deg" << p.plane_max_tilt_deg << "plane_min_area_m2"
-     << p.plane_min_area_m2 << "plane_iterations" << p.plane_iterations << "center_push_fraction"
-     << p.center_push_fraction;
+/// Writes a params struct as a map of its fields (ForEachField; booleans as 0/1).
+template <class P>
+void WriteParams(cv::FileStorage& fs, const char* key, const P& p) {
+  fs << key << "{";
+  ForEachField(p, [&](const char* name, const auto& v) {
+    if constexpr (std::is_same_v<std::decay_t<decltype(v)>, bool>) {
+      fs << name << int(v);
+    } else {
+      fs << name << v;
+    }
+  });
   fs << "}";
 }
 
-ObjectSegmentParams ReadSegment(const cv::FileNode& n) {
-  ObjectSegmentParams p;
-  Get(n, "search_radius_m", p.search_radius_m);
-  Get(n, "grow_step_m", p.grow_step_m);
-  Get(n, "touch_step_m", p.touch_step_m);
-  Get(n, "max_behind_palm_m", p.max_behind_palm_m);
-  Get(n, "max_before_palm_m", p.max_before_palm_m);
-  Get(n, "forearm_half_width_m", p.forearm_half_width_m);
-  Get(n, "arm_inner_m", p.arm_inner_m);
-  Get(n, "arm_exit_fraction", p.arm_exit_fraction);
-  Get(n, "arm_exit_behind_m", p.arm_exit_behind_m);
-  Get(n, "arm_min_px", p.arm_min_px);
-  Get(n, "touch_gap_px", p.touch_gap_px);
-  Get(n, "skin_dilate_px", p.skin_dilate_px);
-  Get(n, "open_px", p.open_px);
-  Get(n, "min_area_m2", p.min_area_m2);
-  Get(n, "max_area_m2", p.max_area_m2);
-  Get(n, "min_area_px", p.min_area_px);
-  GetBool(n, "remove_planes", p.remove_planes);
-  Get(n, "plane_inlier_m", p.plane_inlier_m);
-  Get(n, "plane_max_tilt_deg", p.plane_max_tilt_deg);
-  Get(n, "plane_min_area_m2", p.plane_min_area_m2);
-  Get(n, "plane_iterations", p.plane_iterations);
-  Get(n, "center_push_fraction", p.center_push_fraction);
-  return p;
-}
-
-void WriteFeatures(cv::FileStorage& fs, const ObjectFeatureParams& p) {
-  fs << "features" << "{";
-  fs << "window_px" << p.window_px << "cell_px" << p.cell_px << "bins" << p.bins << "mask_channel"
-     << int(p.mask_channel) << "depth_channel" << int(p.depth_channel) << "normal_channel"
-     << int(p.normal_channel) << "edge_channel" << int(p.edge_channel) << "metric" << int(p.metric)
-     << "rotate" << int(p.rotate) << "min_elongation" << p.min_elongation << "depth_range_m"
-     << p.depth_range_m;
-  fs << "}";
-}
-
-ObjectFeatureParams ReadFeatures(const cv::FileNode& n) {
-  ObjectFeatureParams p;
-  Get(n, "window_px", p.window_px);
-  Get(n, "cell_px", p.cell_px);
-  Get(n, "bins", p.bins);
-  GetBool(n, "mask_channel", p.mask_channel);
-  GetBool(n, "depth_channel", p.depth_channel);
-  GetBool(n, "normal_channel", p.normal_channel);
-  GetBool(n, "edge_channel", p.edge_channel);
-  GetBool(n, "metric", p.metric);
-  GetBool(n, "rotate", p.rotate);
-  Get(n, "min_elongation", p.min_elongation);
-  Get(n, "depth_range_m", p.depth_range_m);
+/// Reads the fields a map has (ForEachField); absent ones keep their defaults.
+template <class P>
+P ReadParams(const cv::FileNode& n) {
+  P p;
+  ForEachField(p, [&](const char* name, auto& v) {
+    if constexpr (std::is_same_v<std::decay_t<decltype(v)>, bool>) {
+      GetBool(n, name, v);
+    } else {
+      Get(n, name, v);
+    }
+  });
   return p;
 }
 
@@ -110,8 +71,8 @@ void SaveObjectModel(const std::filesystem::path& path, const ObjectModel& m) {
   fs << "labels" << m.labels;
   fs << "training_samples" << m.training_samples;
   fs << "training_accuracy" << (std::isfinite(m.training_accuracy) ? m.training_accuracy : -1.0);
-  WriteFeatures(fs, m.features);
-  WriteSegment(fs, m.segment);
+  WriteParams(fs, "features", m.features);
+  WriteParams(fs, "segment", m.segment);
   fs << "feature_mean" << cv::Mat(m.feature_mean).t();
   fs << "feature_scale" << cv::Mat(m.feature_scale).t();
   fs << "svm_weights" << m.svm_weights;
@@ -158,8 +119,8 @@ ObjectModel LoadObjectModel(const std::filesystem::path& path) {
     m.training_accuracy = acc >= 0 ? acc : kNaN;
     if (!fs["features"].isMap() || !fs["segment"].isMap())
       throw IoError(where + ": features and segment must be maps of parameters");
-    m.features = ReadFeatures(fs["features"]);
-    m.segment = ReadSegment(fs["segment"]);
+    m.features = ReadParams<ObjectFeatureParams>(fs["features"]);
+    m.segment = ReadParams<ObjectSegmentParams>(fs["segment"]);
     cv::Mat mean, scale;
     fs["feature_mean"] >> mean;
     fs["feature_scale"] >> scale;

@@ -322,14 +322,7 @@ void Visit(V& v, PipelineConfig& c) {
     v.Field("enabled", c.objects.enabled);
     v.Field("model", c.objects.model);
     v.Section("segment", "used without a model (a model brings its own)", [&] {
-      v.Field("search_radius_m", c.objects.segment.search_radius_m);
-      v.Field("grow_step_m", c.objects.segment.grow_step_m);
-      v.Field("max_behind_palm_m", c.objects.segment.max_behind_palm_m);
-      v.Field("max_before_palm_m", c.objects.segment.max_before_palm_m);
-      v.Field("min_area_m2", c.objects.segment.min_area_m2);
-      v.Field("max_area_m2", c.objects.segment.max_area_m2);
-      v.Field("min_area_px", c.objects.segment.min_area_px);
-      v.Field("plane_inlier_m", c.objects.segment.plane_inlier_m);
+      ForEachField(c.objects.segment, [&](const char* name, auto& field) { v.Field(name, field); });
     });
     v.Field("min_confidence", c.objects.min_confidence);
   });
