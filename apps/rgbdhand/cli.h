@@ -7,6 +7,7 @@
 #include <functional>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
@@ -60,6 +61,10 @@ bool IsImagePath(const std::string& path);
 
 /// Informational message on stderr unless --quiet.
 void Note(const GlobalOptions& g, const std::string& message);
+/// A k x k confusion matrix (rows = truth, columns = predicted, in `labels` order) as a PNG heat map:
+/// row-normalised, white = 0, dark red = 1, counts written in. \throws IoError.
+void WriteConfusionHeatMap(const std::string& path, const std::vector<std::string>& labels,
+                           const std::vector<std::vector<int>>& confusion);
 
 // One per subcommand file.
 void AddInfoCommand(CLI::App& app, const GlobalOptions& g);

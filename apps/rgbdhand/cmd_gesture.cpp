@@ -312,32 +312,6 @@ nlohmann::ordered_json ToJson(const Evaluation& e) {
   return j;
 }
 
-// The confusion matrix as a heat map: row-normalised, white = 0, dark red = 1; counts written in.
-void WriteHeatMap(const std::string& path, const Evaluation& e) {
-  const int k = static_cast<int>(e.labels.size());
-  const int cell = 36, margin = 70;
-  cv::Mat img(margin + k * cell + 10, margin + k * cell + 10, CV_8UC3, cv::Scalar(255, 255, 255));
-  for (int r = 0; r < k; ++r) {
-    int row = 0;
-    for (int c = 0; c < k; ++c) row += e.confusion[r][c];
-    cv::putText(img, e.labels[r].substr(0, 6), {4, margin + r * cell + cell / 2 + 5}, cv::FONT_HERSHEY_SIMPLEX, 0.4,
-                {0, 0, 0}, 1, cv::LINE_AA);
-    cv::putText(img, e.labels[r].substr(0, 6), {margin + r * cell + 2, margin - 8}, cv::FONT_HERSHEY_SIMPLEX, 0.35,
-                {0, 0, 0}, 1, cv::LINE_AA);
-    for (int c = 0; c < k; ++c) {
-      const double v = row ? double(e.confusion[r][c]) / row : 0;
-      const cv::Scalar colour(255 * (1 - v), 255 * (1 - v), 255 - 100 * v);
-      const cv::Rect box(margin + c * cell, margin + r * cell, cell - 1, cell - 1);
-      cv::rectangle(img, box, colour, cv::FILLED);
-      if (e.confusion[r][c]) {
-        cv::putText(img, std::to_string(e.confusion[r][c]), {box.x + 4, box.y + cell / 2 + 5}, cv::FONT_HERSHEY_SIMPLEX,
-                    0.4, v > 0.5 ? cv::Scalar(255, 255, 255) : cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-      }
-    }
-  }
-  WriteImage(path, img);
-}
-
 // ---- loading a manifest's features ------------------------------------------------------------
 
 struct LoadedSet {
@@ -514,7 +488,7 @@ void RunEval(const EvalOptions& o, const GlobalOptions& g) {
       const auto dot = path.rfind('.');
       path = path.substr(0, dot) + "-" + e.classifier + (dot == std::string::npos ? ".png" : path.substr(dot));
     }
-    WriteHeatMap(path, e);
+    WriteConfusionHeatMap(path, e.labels, e.confusion);
     Note(g, "confusion heat map (" + e.classifier + "): " + path);
   }
   if (o.json) {

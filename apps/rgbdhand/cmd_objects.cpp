@@ -349,33 +349,6 @@ double Quantile(std::vector<double> v, double q) {
   return i + 1 < v.size() ? v[i] * (1 - t) + v[i + 1] * t : v[i];
 }
 
-/// The confusion matrix as a PNG: rows = truth, columns = predicted, row-normalised shades of blue with
-/// the counts written in.
-void WriteConfusionPng(const std::string& path, const std::vector<std::string>& labels,
-                       const std::vector<std::vector<int>>& m) {
-  const int k = static_cast<int>(labels.size()), cell = 40, left = 64, top = 52;
-  cv::Mat img(top + k * cell + 8, left + k * cell + 8, CV_8UC3, cv::Scalar::all(255));
-  cv::putText(img, "truth \\ predicted", {4, 14}, cv::FONT_HERSHEY_SIMPLEX, 0.38, cv::Scalar::all(0), 1, cv::LINE_AA);
-  for (int r = 0; r < k; ++r) {
-    int total = 0;
-    for (int c = 0; c < k; ++c) total += m[static_cast<size_t>(r)][static_cast<size_t>(c)];
-    cv::putText(img, labels[static_cast<size_t>(r)], {4, top + r * cell + cell / 2 + 4}, cv::FONT_HERSHEY_SIMPLEX, 0.4,
-                cv::Scalar::all(0), 1, cv::LINE_AA);
-    cv::putText(img, labels[static_cast<size_t>(r)], {left + r * cell + 2, top - 8}, cv::FONT_HERSHEY_SIMPLEX, 0.36,
-                cv::Scalar::all(0), 1, cv::LINE_AA);
-    for (int c = 0; c < k; ++c) {
-      const int n = m[static_cast<size_t>(r)][static_cast<size_t>(c)];
-      const double v = total ? double(n) / total : 0;
-      const cv::Rect box(left + c * cell, top + r * cell, cell - 2, cell - 2);
-      cv::rectangle(img, box, cv::Scalar(255, 255 - 180 * v, 255 - 230 * v), cv::FILLED);
-      if (n)
-        cv::putText(img, std::to_string(n), {box.x + 5, box.y + cell / 2 + 4}, cv::FONT_HERSHEY_SIMPLEX, 0.4,
-                    v > 0.5 ? cv::Scalar::all(255) : cv::Scalar::all(0), 1, cv::LINE_AA);
-    }
-  }
-  WriteImage(path, img);
-}
-
 void RunEval(const EvalOptions& o, const GlobalOptions& g) {
   if (o.source.frames <= 0 && o.source.input.empty()) throw UsageError("eval objects: give INPUT or --frames N");
   if (o.source.frames > 0 && !o.source.input.empty())
@@ -510,7 +483,7 @@ void RunEval(const EvalOptions& o, const GlobalOptions& g) {
     Note(g, "eval objects: " + o.json);
   }
   if (!o.heatmap.empty()) {
-    WriteConfusionPng(o.heatmap, truth_labels, confusion);
+    WriteConfusionHeatMap(o.heatmap, truth_labels, confusion);
     Note(g, "confusion heat map: " + o.heatmap);
   }
 }

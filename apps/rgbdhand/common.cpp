@@ -1,7 +1,10 @@
 #include <cmath>
 #include <iostream>
 
+#include <opencv2/imgproc.hpp>
+
 #include "cli.h"
+#include "rgbdhand/image_io.h"
 #include "progress.h"
 
 namespace rgbdhand::cli {
@@ -55,6 +58,36 @@ bool IsImagePath(const std::string& path) {
   std::string ext = std::filesystem::path(path).extension().string();
   for (auto& ch : ext) ch = char(std::tolower(static_cast<unsigned char>(ch)));
   return ext == ".png" || ext == ".tif" || ext == ".tiff" || ext == ".pgm" || ext == ".jpg" || ext == ".ppm";
+}
+
+void WriteConfusionHeatMap(const std::string& path, const std::vector<std::string>& labels,
+                           const std::vector<std::vector<int>>& confusion) {
+  const int k = static_cast<int>(labels.size());
+  const int cell = 36, margin = 70;
+  cv::Mat img(margin + k * cell + 10, margin + k * cell + 10, CV_8UC3, cv::Scalar(255, 255, 255));
+  cv::putText(img, "truth \\ predicted", {4, 14}, cv::FONT_HERSHEY_SIMPLEX, 0.38, {0, 0, 0}, 1, cv::LINE_AA);
+  for (int r = 0; r < k; ++r) {
+    const std::vector<int>& counts = confusion[static_cast<size_t>(r)];
+    int row = 0;
+    for (int c = 0; c < k; ++c) row += counts[static_cast<size_t>(c)];
+    const std::string name = labels[static_cast<size_t>(r)].substr(0, 6);
+    cv::putText(img, name, {4, margin + r * cell + cell / 2 + 5}, cv::FONT_HERSHEY_SIMPLEX, 0.4, {0, 0, 0}, 1,
+                cv::LINE_AA);
+    cv::putText(img, name, {margin + r * cell + 2, margin - 8}, cv::FONT_HERSHEY_SIMPLEX, 0.35, {0, 0, 0}, 1,
+                cv::LINE_AA);
+    for (int c = 0; c < k; ++c) {
+      const int n = counts[static_cast<size_t>(c)];
+      const double v = row ? double(n) / row : 0;
+      const cv::Scalar colour(255 * (1 - v), 255 * (1 - v), 255 - 100 * v);
+      const cv::Rect box(margin + c * cell, margin + r * cell, cell - 1, cell - 1);
+      cv::rectangle(img, box, colour, cv::FILLED);
+      if (n) {
+        cv::putText(img, std::to_string(n), {box.x + 4, box.y + cell / 2 + 5}, cv::FONT_HERSHEY_SIMPLEX, 0.4,
+                    v > 0.5 ? cv::Scalar(255, 255, 255) : cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+      }
+    }
+  }
+  WriteImage(path, img);
 }
 
 void Note(const GlobalOptions& g, const std::string& message) {
