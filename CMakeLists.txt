@@ -60,6 +60,8 @@ add_library(rgbdhand
   src/error.cpp
   src/pairing.cpp
   src/object_category.cpp
+  src/body_joint.cpp
+  src/skeleton_eval.cpp  # skeleton: scoring against synthetic ground truth (issue 11)
   # synth: src/synth/*.cpp files, listed one per line (issue 3)
   src/synth/geometry.cpp
   src/synth/render.cpp
@@ -91,6 +93,8 @@ add_library(rgbdhand
   src/objects/segment.cpp
   src/objects/features.cpp
   src/objects/classifier.cpp
+  # skeleton: src/skeleton/*.cpp, upper-body skeletons from depth (issue 11)
+  src/skeleton/skeleton.cpp
   src/tracking/tracker.cpp
   src/tracking/tracking_eval.cpp
 )
@@ -134,6 +138,8 @@ add_library(rgbdhand_io
   src/io/gesture_model_io.cpp
   # objects: object model files (issue 9)
   src/io/object_model_io.cpp
+  # skeleton: the Haar upper-body cascade loader (issue 11)
+  src/io/skeleton_io.cpp
   # tracking: tracking JSON (issue 8)
   src/io/tracking_json.cpp
   # run: the pipeline, its YAML config, JSON lines and overlays (issue 8)

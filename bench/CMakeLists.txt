@@ -24,6 +24,8 @@ add_executable(rgbdhand_bench
   pipeline_bench.cpp
   # objects: objects_bench.cpp (issue 9)
   objects_bench.cpp
+  # skeleton: skeleton_bench.cpp (issue 11)
+  skeleton_bench.cpp
 )
 # run: the batch benchmark drives TBB directly (issue 8)
 find_package(TBB CONFIG REQUIRED)

@@ -17,6 +17,7 @@ add_executable(rgbdhand_tests
   cli_test.cpp
   # synth: synth_test.cpp (issue 3)
   synth_test.cpp
+  synth_people_test.cpp
   # skin: skin_*_test.cpp (issue 4)
   skin_test.cpp
   skin_io_test.cpp
@@ -39,6 +40,10 @@ add_executable(rgbdhand_tests
   # objects: objects_test.cpp, synth_objects_test.cpp (issue 9)
   objects_test.cpp
   synth_objects_test.cpp
+  # skeleton: skeleton_test.cpp (issue 11)
+  skeleton_test.cpp
+  # skeleton: skeleton_eval_test.cpp (issue 11)
+  skeleton_eval_test.cpp
   # reliability: one regression test per fuzzing finding (issue 10)
   fuzz_regression_test.cpp
 )

@@ -3,8 +3,10 @@
 
 #include <sys/wait.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -173,6 +175,58 @@ TEST(Pipeline, FindsAndTracksTwoHandsWithStableIds) {
   EXPECT_EQ(ids.size(), 2u) << "each hand its own id";
   const std::vector<TrackEvent> end = pipeline.Finish(23, 1);
   EXPECT_GE(std::count_if(end.begin(), end.end(), [](const TrackEvent& e) { return e.type == "track_end"; }), 2);
+}
+
+TEST(Pipeline, PeopleKeepStableIdsAndHandsFollowThem) {
+  SynthParams params = TwoHandParams(20);
+  params.people = 2;
+  params.hands_per_person = 1;
+  const SynthSequence seq(params, PresetCalibration(CameraPreset::kKinectV2), 11);
+  Pipeline pipeline{PipelineConfig{}};
+  std::map<int, int> track_of_truth;  // truth person id -> person track id
+  int switches = 0, starts = 0, frames_with_two = 0;
+  for (int i = 0; i < seq.size(); ++i) {
+    const SynthFrame f = seq.Render(i);
+    const FrameResult r = pipeline.Process(f.frame);
+    for (const TrackEvent& e : r.events) starts += e.type == "person_start";
+    if (r.people.size() == 2) ++frames_with_two;
+    std::map<int, int> track_of_label;
+    for (const PersonSummary& p : r.people) {
+      track_of_label[p.id] = p.track_id;
+      ASSERT_GT(p.track_id, 0) << "people are confirmed on their first frame";
+      ASSERT_TRUE(std::isfinite(p.position_m.z));
+      // The truth person under the box centre.
+      const cv::Point c(p.bbox_px.x + p.bbox_px.width / 2, p.bbox_px.y + p.bbox_px.height / 2);
+      int truth = f.person_mask.at<uchar>(c);
+      if (truth == 0) continue;
+      auto [it, fresh] = track_of_truth.emplace(truth, p.track_id);
+      if (!fresh && it->second != p.track_id) {
+        ++switches;
+        it->second = p.track_id;
+      }
+    }
+    // The JSON's hand person_id is the person's track id.
+    const Json j = Json::parse(FrameResultToJson(r));
+    for (size_t h = 0; h < r.hands.size(); ++h) {
+      const auto it = track_of_label.find(r.hands[h].hand.person_id);
+      if (it != track_of_label.end()) {
+        EXPECT_EQ(j["hands"][h]["person_id"].get<int>(), it->second);
+      }
+    }
+    for (const Json& p : j["people"]) EXPECT_EQ(p["id"].get<int>(), track_of_label.at(p["label"].get<int>()));
+  }
+  EXPECT_GE(frames_with_two, 16);
+  EXPECT_EQ(track_of_truth.size(), 2u);
+  EXPECT_EQ(switches, 0);
+  EXPECT_EQ(starts, 2);
+  const std::vector<TrackEvent> end = pipeline.Finish(19, 1);
+  EXPECT_EQ(std::count_if(end.begin(), end.end(), [](const TrackEvent& e) { return e.type == "person_end"; }), 2);
+
+  PipelineConfig no_people;
+  no_people.tracking.people = false;
+  Pipeline plain{no_people};
+  const FrameResult r = plain.Process(seq.Render(0).frame);
+  for (const PersonSummary& p : r.people) EXPECT_EQ(p.track_id, 0);
 }
 
 TEST(Pipeline, AnalyzeIsDeterministicAndStageSwitchesWork) {

@@ -27,6 +27,8 @@ add_executable(rgbdhand_cli
   # objects: cmd_objects.cpp (train objects, eval objects), cmd_reconstruct.cpp (issue 9)
   cmd_objects.cpp
   cmd_reconstruct.cpp
+  # skeleton: cmd_skeleton.cpp (eval skeleton, issue 11)
+  cmd_skeleton.cpp
 )
 set_target_properties(rgbdhand_cli PROPERTIES OUTPUT_NAME rgbdhand RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 target_link_libraries(rgbdhand_cli PRIVATE rgbdhand rgbdhand_io CLI11::CLI11 nlohmann_json::nlohmann_json)

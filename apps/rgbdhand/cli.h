@@ -83,5 +83,6 @@ void AddPointingCommands(CLI::App& app, const GlobalOptions& g);  // eval pointi
 void AddRunCommands(CLI::App& app, const GlobalOptions& g);  // run, eval tracking (issue 8)
 void AddObjectCommands(CLI::App& app, const GlobalOptions& g);  // train/eval objects (issue 9)
 void AddReconstructCommand(CLI::App& app, const GlobalOptions& g);  // reconstruct (issue 9)
+void AddSkeletonCommands(CLI::App& app, const GlobalOptions& g);  // eval skeleton (issue 11)
 
 }  // namespace rgbdhand::cli

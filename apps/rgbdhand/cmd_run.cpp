@@ -68,6 +68,7 @@ struct RunOptions {
   // Shortcuts for the most used keys.
   std::string method, gesture_model, skin, objects_model;
   bool objects = false;
+  bool skeleton = false;
   bool no_tracking = false, no_pointing = false, fill_holes = false;
 
   std::string out;
@@ -185,6 +186,7 @@ PipelineConfig BuildConfig(const RunOptions& o) {
   }
   if (o.objects || !o.objects_model.empty()) config.objects.enabled = true;
   if (!o.objects_model.empty()) config.objects.model = o.objects_model;
+  if (o.skeleton) config.skeleton.enabled = true;
   if (o.no_tracking) config.tracking.enabled = false;
   if (o.no_pointing) config.pointing.enabled = false;
   if (o.fill_holes) config.hole_filling.enabled = true;
@@ -680,7 +682,7 @@ void AddRunCommands(CLI::App& app, const GlobalOptions& g) {
                   "Instead of INPUT: a synthetic Kinect v2 scene of N frames rendered on the fly (soak runs, demos)")
       ->check(CLI::Range(1, 1000000));
   cmd->add_option("--synth-seed", o->synth_seed, "Seed of the synthetic scene")->default_val(1);
-  cmd->add_option("--synth-people", o->synth_people, "People in the synthetic scene: 1 or 2")->default_val(1)->check(CLI::Range(1, 2));
+  cmd->add_option("--synth-people", o->synth_people, "People in the synthetic scene: 1 to 6")->default_val(1)->check(CLI::Range(1, 6));
   cmd->add_option("--synth-objects", o->synth_objects,
                   "Objects in the synthetic scene: none, held (each person's first hand holds a cup, box, mug, book, "
                   "bottle or bowl) or table")
@@ -717,6 +719,9 @@ void AddRunCommands(CLI::App& app, const GlobalOptions& g) {
   cmd->add_option("--objects-model", o->objects_model,
                   "Shortcut: objects.enabled=true, objects.model=FILE (a `train objects` model): names each held object");
   cmd->add_option("--skin", o->skin, "Shortcut: skin detection on with this method (hsv, ycbcr, fix, fixhue, ...)");
+  cmd->add_flag("--skeleton", o->skeleton,
+                "Shortcut: skeleton.enabled=true (upper-body joints per person; hands tied to people, sides and "
+                "arms; docs/skeleton.md)");
   cmd->add_flag("--no-tracking", o->no_tracking, "Shortcut: tracking.enabled=false (ids are per frame)");
   cmd->add_flag("--no-pointing", o->no_pointing, "Shortcut: pointing.enabled=false");
   cmd->add_flag("--fill-holes", o->fill_holes, "Shortcut: hole_filling.enabled=true");

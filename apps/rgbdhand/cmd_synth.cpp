@@ -170,8 +170,10 @@ void AddSynthCommand(CLI::App& app, const GlobalOptions& g) {
   cmd->add_option("--hands", opts->hands, "Raised hands per person: 1 (right) or 2")
       ->check(CLI::IsMember({1, 2}))
       ->default_val(1);
-  cmd->add_option("--people", opts->people, "People in the scene: 1 or 2")
-      ->check(CLI::IsMember({1, 2}))
+  cmd->add_option("--people", opts->people,
+                  "People in the scene: 1..6 (three or more stand side by side, each in their own "
+                  "slice of the view; docs/synth.md)")
+      ->check(CLI::Range(1, 6))
       ->default_val(1);
   cmd->add_option("--noise", opts->noise,
                   "Depth noise model: kinect2 (quantisation, z^2 Gaussian, edge holes and "

@@ -36,6 +36,7 @@ int main(int argc, char** argv) {
   AddRunCommands(app, g);  // run, eval tracking (issue 8)
   AddObjectCommands(app, g);  // train objects, eval objects (issue 9)
   AddReconstructCommand(app, g);  // reconstruct (issue 9)
+  AddSkeletonCommands(app, g);  // eval skeleton (issue 11)
 
   try {
     app.parse(argc, argv);

@@ -13,6 +13,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "rgbdhand/body_joint.h"
 #include "rgbdhand/camera.h"
 #include "rgbdhand/hand_model.h"
 #include "rgbdhand/object_category.h"
@@ -55,9 +56,22 @@ struct HandGroundTruth {
   int mask_area_px = 0;  ///< Pixels of this hand in the depth-camera hand mask.
 };
 
+/// A joint of the synthetic person's body model (docs/synth.md, "Joints"): the centre of the
+/// joint inside the body, not a point on its surface.
+struct JointGroundTruth {
+  cv::Vec3d position_m{0, 0, 0};  ///< Depth camera frame, metres.
+  PixelRc pixel;                  ///< Projection of position_m into the depth image.
+  /// Inside the depth image and not hidden: the person mask at `pixel` is this person (the joint's
+  /// own body part is what the camera sees there, not another person or an object in front).
+  bool visible = false;
+};
+
 struct PersonGroundTruth {
   int id = 0;
   double skin_tone = 0;  ///< 0 very light .. 1 very dark.
+  std::array<JointGroundTruth, kBodyJointCount> joints{};  ///< Indexed by BodyJoint.
+  cv::Vec3d feet_m{0, 0, 0};  ///< Point on the floor between the feet.
+  int mask_area_px = 0;       ///< Pixels of this person in the depth-camera person mask.
 };
 
 /// An object held in a hand or standing on a table (synth_objects.h).

@@ -29,6 +29,7 @@
 #include "rgbdhand/objects.h"
 #include "rgbdhand/pointing.h"
 #include "rgbdhand/segmentation.h"
+#include "rgbdhand/skeleton.h"
 #include "rgbdhand/skin.h"
 #include "rgbdhand/tracking.h"
 
@@ -100,9 +101,26 @@ struct ObjectStage {
   ObjectSegmentParams segment;  ///< Used when there is no model (a model brings its own).
   double min_confidence = 0.0;  ///< Below this the category is "unknown"; 0..1.
 };
+/// Upper-body skeletons from depth (issue 11; docs/skeleton.md): joints per person, each hand tied to
+/// a person, a side and an arm (the elbow-to-hand direction, a second pointing cue).
+struct SkeletonStage {
+  bool enabled = false;
+  SkeletonParams params;
+  /// Haar upper-body cascade for params.upper_body = depth or color (Debian's opencv-data).
+  std::string cascade = "/usr/share/opencv4/haarcascades/haarcascade_upperbody.xml";
+};
+
+/// Tracker defaults for whole people (their centre moves less per frame than a hand but is measured
+/// more coarsely): a wider gate, a larger measurement noise, confirmed on the first frame.
+TrackerParams PeopleTrackerParams();
+
 struct TrackingStage {
   bool enabled = true;
   TrackerParams params;
+  /// Also follow people (the same Kalman tracker on each person's centre: the skeleton's torso joint,
+  /// else the box centre at the median depth): stable person ids, person_start / person_end events.
+  bool people = true;
+  TrackerParams people_params = PeopleTrackerParams();
 };
 
 struct PipelineConfig {
@@ -114,6 +132,7 @@ struct PipelineConfig {
   ClassificationStage classification;
   PointingStage pointing;
   ObjectStage objects;
+  SkeletonStage skeleton;
   TrackingStage tracking;
   std::vector<std::string> Validate() const;
 };
@@ -132,6 +151,8 @@ struct HandResult {
   std::string frame_gesture;             ///< This frame's gesture before smoothing.
   double frame_gesture_confidence = 0;
   std::optional<PointingResult> pointing;
+  /// Skeleton stage on: the person, side and arm this hand was tied to (hand.person_id follows it).
+  std::optional<HandAssignment> arm;
 };
 
 struct ObjectResult {
@@ -139,16 +160,19 @@ struct ObjectResult {
   int hand_track_id = 0;  ///< The holding hand's track id; 0 = not tracked.
 };
 struct PersonSummary {
-  int id = 0;
+  int id = 0;                    ///< Frame-local (Person::id, 1..n).
+  int track_id = 0;              ///< Stable over frames (tracking.people); 0 = not tracked.
+  cv::Point3d position_m{kNaN, kNaN, kNaN};  ///< The centre the people tracker follows (metric).
   cv::Rect bbox_px;
   double distance_m = kNaN;      ///< Median depth of the person.
   std::vector<int> hand_ids;     ///< Track ids (frame-local ids when tracking is off).
+  std::optional<Skeleton> skeleton;  ///< Skeleton stage on and a skeleton found.
 };
 
 /// Milliseconds per stage for one frame (0 for stages switched off).
 struct StageTimings {
   double hole_filling = 0, registration = 0, skin = 0, people = 0, hands = 0, features = 0,
-         classification = 0, pointing = 0, objects = 0, tracking = 0, total = 0;
+         classification = 0, pointing = 0, objects = 0, skeleton = 0, tracking = 0, total = 0;
 };
 
 struct FrameResult {

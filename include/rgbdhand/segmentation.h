@@ -73,16 +73,25 @@ struct PersonParams {
   double min_height_m = 0.45;      ///< Bounding-box height at least this, metres; > 0.
   double max_width_m = 1.8;        ///< Wider layers (walls) are not people, metres; > min.
   double max_height_m = 2.4;       ///< Taller layers (side walls) are not people, metres.
-  double max_depth_extent_m = 1.3; ///< 5th..95th percentile depth spread at most, metres; > 0.
-  double min_plane_rms_m = 0.02;    ///< Flatter layers (walls, doors) are not people: RMS distance from
+  double max_depth_extent_m = 0.8; ///< 5th..95th percentile depth spread at most, metres; > 0.
+  double max_extent_per_width = 1.0;  ///< And at most this times the layer's width: a strip of a side
+                                   ///< wall or a corner recedes in depth faster than it is wide, a
+                                   ///< person (arms are few of its pixels) does not; > 0.
+  double min_plane_rms_m = 0.013;   ///< Flatter layers (walls, doors) are not people: RMS distance from
                                    ///< their best plane below this, metres; 0 = no test.
   double min_area_fraction = 0.03; ///< Relative depth: a person covers this fraction of the image; (0, 1].
   double max_area_fraction = 0.85; ///< Relative depth: at most this fraction; (min, 1].
   double attach_margin_m = 0.3;     ///< Smaller layers nearer than a person and within this of its box
                                    ///< join it (an arm cut off by a depth jump), metres; >= 0.
   double attach_margin_fraction = 0.05;  ///< Relative depth: the margin as a fraction of the image height.
+  double merge_step_m = 0.12;      ///< Layers whose median depths differ by at most this, stacked in the
+                                   ///< image (horizontal overlap >= half the narrower one) within
+                                   ///< merge_gap_m, are one person cut by a nearer layer (a forearm
+                                   ///< across the neck or chest) and are joined, metres; 0 = off; >= 0.
+  double merge_gap_m = 0.15;       ///< Largest vertical gap between such layers, metres at their depth; >= 0.
+  double merge_step_units = 0;     ///< Relative depth: the same in depth units; 0 = off (default); >= 0.
   int min_part_px = 40;            ///< Smaller grown layers are noise; >= 1.
-  int max_people = 4;              ///< People kept at most (largest first); 1..32.
+  int max_people = 6;              ///< People kept at most (largest first); 1..32 (six: the thesis).
   std::vector<std::string> Validate() const;
 };
 

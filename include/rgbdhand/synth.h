@@ -79,6 +79,23 @@ struct PersonSpec {
 /// Appends the person's primitives (labelled person_id = spec.id, hand_id = 0) to the scene.
 void AddPerson(Scene& scene, const PersonSpec& spec);
 
+/// The body joints of the person AddPerson builds (same measurements, same elbow solution), depth
+/// camera frame, indexed by BodyJoint (docs/synth.md, "Joints"): head and torso = centres of their
+/// ellipsoids; neck = base of the neck; shoulders = where the upper-arm capsules start; elbows and
+/// wrists = the arm's joints; hand = the raised hand's palm_center_m, or the centre of the closed
+/// hand of a hanging arm.
+/// \throws InvalidArgument when spec is invalid.
+std::array<cv::Vec3d, kBodyJointCount> PersonJointPositions(const PersonSpec& spec);
+
+/// Ground truth of a person placed as `spec` in a frame whose depth-camera person mask is
+/// `person_mask` (CV_8UC1 at the depth size): the joints (PersonJointPositions) with their
+/// projections, visible when inside the image and the mask at the rounded pixel is spec.id;
+/// feet_m; mask_area_px = pixels of spec.id in the mask.
+/// \throws InvalidArgument when spec is invalid or the mask is not CV_8UC1 at the depth size.
+PersonGroundTruth ComputePersonGroundTruth(const PersonSpec& spec, double skin_tone,
+                                           const cv::Mat& person_mask,
+                                           const CameraIntrinsics& depth);
+
 enum class MotionMode { kStatic, kPath };
 std::string ToString(MotionMode mode);
 std::optional<MotionMode> MotionModeFromString(std::string_view name);
@@ -103,7 +120,13 @@ struct SynthParams {
   int frames = 30;                          ///< Length of the sequence; 1..1000000.
   std::vector<Gesture> gestures;            ///< Gestures to draw from; empty = all eleven.
   int hands_per_person = 1;                 ///< Raised hands per person: 1 (right) or 2.
-  int people = 1;                           ///< 1 or 2.
+  /// 1..6. One or two people stand as before issue 11. Three or more (docs/synth.md, "People
+  /// layout") each get their own horizontal slice of the depth camera's view, left to right, at a
+  /// depth drawn in [person_min_depth_m, person_max_depth_m] (raised so that their heads and
+  /// raised hands fit in the image); when the slices do not fit, people are pushed back towards
+  /// 4.0 m. Nobody can then touch or hide anyone else's head, torso, shoulders or raised hands
+  /// (kPerson only; held objects may reach into a neighbour's slice when they do not fit).
+  int people = 1;
   DepthNoiseParams noise = Kinect2Noise();  ///< noise.enabled = false gives exact depth.
   double skin_tone = -1;  ///< 0 (very light) .. 1 (very dark); < 0 = random per person.
   MotionMode motion = MotionMode::kPath;  ///< kStatic: nobody moves (fingers still change gesture).

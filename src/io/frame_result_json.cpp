@@ -2,6 +2,10 @@
 
 #include "rgbdhand/frame_result_json.h"
 
+#include <algorithm>
+#include <cmath>
+#include <map>
+
 #include "io/hand_json_internal.h"
 #include "rgbdhand/tracking_json.h"
 
@@ -55,6 +59,18 @@ Json ObjectsArray(const FrameResult& r, int m) {
   return a;
 }
 
+/// {name: {px, m, confidence}} for every joint (px and m null when not found).
+Json JointsObject(const Skeleton& s, int m) {
+  Json j = Json::object();
+  for (BodyJoint joint : AllBodyJoints()) {
+    const JointEstimate& e = s[joint];
+    j[ToString(joint)] = {{"px", e.found() ? Pt(e.px, 1) : Json(nullptr)},
+                          {"m", e.found() ? Pt3(e.m, m) : Json(nullptr)},
+                          {"confidence", Num(e.confidence, 3)}};
+  }
+  return j;
+}
+
 }  // namespace
 
 std::string FrameResultToJson(const FrameResult& r, const FrameJsonOptions& o) {
@@ -62,12 +78,23 @@ std::string FrameResultToJson(const FrameResult& r, const FrameJsonOptions& o) {
   Json j;
   j["frame"] = r.frame;
   j["timestamp_us"] = r.timestamp_us;
+  // People: "id" is the stable person track id when people are tracked, else the frame-local one
+  // ("label"); the hands' person_id follows the same choice.
+  const bool people_tracked = std::any_of(r.people.begin(), r.people.end(), [](const PersonSummary& p) { return p.track_id > 0; });
+  std::map<int, int> person_id_of_label;
+  for (const PersonSummary& p : r.people) person_id_of_label[p.id] = people_tracked ? p.track_id : p.id;
   Json people = Json::array();
   for (const PersonSummary& p : r.people) {
-    people.push_back({{"id", p.id},
+    people.push_back({{"id", person_id_of_label[p.id]},
+                      {"label", p.id},
                       {"bbox_px", {p.bbox_px.x, p.bbox_px.y, p.bbox_px.width, p.bbox_px.height}},
                       {"distance_m", Num(p.distance_m, m)},
                       {"hand_ids", p.hand_ids}});
+    if (p.skeleton) {
+      people.back()["upper_body"] = p.skeleton->upper_body_detected;
+      people.back()["confidence"] = Num(p.skeleton->confidence, 3);
+      people.back()["joints"] = JointsObject(*p.skeleton, m);
+    }
   }
   j["people"] = std::move(people);
   Json hands = Json::array();
@@ -76,8 +103,19 @@ std::string FrameResultToJson(const FrameResult& r, const FrameJsonOptions& o) {
     hand_options.recognition = true;  // the run schema always has the recognition fields
     Json out = internal::HandObject(hr.hand, hand_options, r.tracked ? hr.track_id : hr.hand.id);
     out["label"] = hr.hand.id;
+    if (people_tracked) {
+      const auto it = person_id_of_label.find(hr.hand.person_id);
+      out["person_id"] = it != person_id_of_label.end() ? it->second : 0;
+    }
     out["frame_gesture"] = hr.frame_gesture;
     out["pointing"] = hr.pointing ? PointingObject(*hr.pointing, m) : Json(nullptr);
+    if (hr.arm) {
+      // The skeleton's second pointing cue: the elbow-to-hand direction, next to the finger ray.
+      const cv::Vec3d& d = hr.arm->arm_direction;
+      out["side"] = ToString(hr.arm->side);
+      out["arm_dir"] = std::isfinite(d[0]) ? Json::array({Num(d[0], 6), Num(d[1], 6), Num(d[2], 6)}) : Json(nullptr);
+      if (hr.pointing) out["pointing"]["arm_dir"] = out["arm_dir"];
+    }
     hands.push_back(std::move(out));
   }
   j["hands"] = std::move(hands);
@@ -94,7 +132,8 @@ std::string FrameResultToJson(const FrameResult& r, const FrameJsonOptions& o) {
                       {"skin", Num(t.skin, 3)},                 {"people", Num(t.people, 3)},
                       {"hands", Num(t.hands, 3)},               {"features", Num(t.features, 3)},
                       {"classification", Num(t.classification, 3)}, {"pointing", Num(t.pointing, 3)},
-                      {"objects", Num(t.objects, 3)},           {"tracking", Num(t.tracking, 3)},         {"total", Num(t.total, 3)}};
+                      {"objects", Num(t.objects, 3)},           {"skeleton", Num(t.skeleton, 3)},
+                      {"tracking", Num(t.tracking, 3)},         {"total", Num(t.total, 3)}};
   }
   return j.dump();
 }

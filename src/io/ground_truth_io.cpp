@@ -83,8 +83,19 @@ PixelRc GetPixel(const json& j, const char* key, const std::string& where) {
 
 std::string GroundTruthToJson(const FrameGroundTruth& gt) {
   json people = json::array();
-  for (const PersonGroundTruth& p : gt.people)
-    people.push_back({{"id", p.id}, {"skin_tone", Round(p.skin_tone, 1e4)}});
+  for (const PersonGroundTruth& p : gt.people) {
+    json joints = json::object();
+    for (BodyJoint b : AllBodyJoints()) {
+      const JointGroundTruth& t = p.joints[static_cast<int>(b)];
+      joints[ToString(b)] = {
+          {"m", Vec(t.position_m, kMetreStep)}, {"px", Pixel(t.pixel)}, {"visible", t.visible}};
+    }
+    people.push_back({{"id", p.id},
+                      {"skin_tone", Round(p.skin_tone, 1e4)},
+                      {"feet_m", Vec(p.feet_m, kMetreStep)},
+                      {"mask_area_px", p.mask_area_px},
+                      {"joints", joints}});
+  }
   json hands = json::array();
   for (const HandGroundTruth& h : gt.hands) {
     json extended = json::array();
@@ -169,8 +180,33 @@ FrameGroundTruth GroundTruthFromJson(const std::string& line) {
   if (!people.is_array())
     throw InvalidArgument("GroundTruthFromJson: field frame.people must be an array");
   for (size_t i = 0; i < people.size(); ++i) {
+    const json& pj = people[i];
     const std::string w = "people[" + std::to_string(i) + "]";
-    gt.people.push_back({Get<int>(people[i], "id", w), Get<double>(people[i], "skin_tone", w)});
+    PersonGroundTruth p;
+    p.id = Get<int>(pj, "id", w);
+    p.skin_tone = Get<double>(pj, "skin_tone", w);
+    // Body fields are optional (files written before issue 11); when present they are as strict as
+    // the rest, and "joints" holds all eleven.
+    if (pj.contains("feet_m")) p.feet_m = GetVec(pj, "feet_m", w);
+    if (pj.contains("mask_area_px")) p.mask_area_px = Get<int>(pj, "mask_area_px", w);
+    const auto joints = pj.find("joints");
+    if (joints != pj.end()) {
+      if (!joints->is_object() || joints->size() != kBodyJointCount) {
+        throw InvalidArgument("GroundTruthFromJson: field " + w +
+                              ".joints must be an object of the " +
+                              std::to_string(kBodyJointCount) + " body joints");
+      }
+      for (BodyJoint b : AllBodyJoints()) {
+        const std::string name = ToString(b);
+        const std::string jw = w + ".joints." + name;
+        const json& t = Field(*joints, name.c_str(), w + ".joints");
+        JointGroundTruth& g = p.joints[static_cast<int>(b)];
+        g.position_m = GetVec(t, "m", jw);
+        g.pixel = GetPixel(t, "px", jw);
+        g.visible = Get<bool>(t, "visible", jw);
+      }
+    }
+    gt.people.push_back(p);
   }
   const json& hands = Field(j, "hands", root);
   if (!hands.is_array())

@@ -52,6 +52,12 @@ struct EnumNames<PlaneMode> {
   static std::vector<std::string> All() { return {"none", "fit", "given"}; }
 };
 template <>
+struct EnumNames<UpperBodySource> {
+  static std::string Name(UpperBodySource m) { return ToString(m); }
+  static std::optional<UpperBodySource> Parse(const std::string& s) { return UpperBodySourceFromString(s); }
+  static std::vector<std::string> All() { return {"off", "depth", "color"}; }
+};
+template <>
 struct EnumNames<SkinMethod> {
   static std::string Name(SkinMethod m) { return ToString(m); }
   static std::optional<SkinMethod> Parse(const std::string& s) {
@@ -180,11 +186,15 @@ void Visit(V& v, SegmentationParams& p) {
     v.Field("max_width_m", q.max_width_m);
     v.Field("max_height_m", q.max_height_m);
     v.Field("max_depth_extent_m", q.max_depth_extent_m);
+    v.Field("max_extent_per_width", q.max_extent_per_width);
     v.Field("min_plane_rms_m", q.min_plane_rms_m);
     v.Field("min_area_fraction", q.min_area_fraction);
     v.Field("max_area_fraction", q.max_area_fraction);
     v.Field("attach_margin_m", q.attach_margin_m);
     v.Field("attach_margin_fraction", q.attach_margin_fraction);
+    v.Field("merge_step_m", q.merge_step_m);
+    v.Field("merge_gap_m", q.merge_gap_m);
+    v.Field("merge_step_units", q.merge_step_units);
     v.Field("min_part_px", q.min_part_px);
     v.Field("max_people", q.max_people);
   });
@@ -326,9 +336,19 @@ void Visit(V& v, PipelineConfig& c) {
     });
     v.Field("min_confidence", c.objects.min_confidence);
   });
+  v.Section("skeleton", "upper-body skeletons, hands tied to people and arms (docs/skeleton.md)", [&] {
+    v.Field("enabled", c.skeleton.enabled);
+    v.Field("cascade", c.skeleton.cascade);
+    v.Section("params", "", [&] {
+      ForEachField(c.skeleton.params, [&](const char* name, auto& field) { v.Field(name, field); });
+    });
+  });
   v.Section("tracking", "Kalman tracking, stable ids, gesture smoothing, events (docs/tracking.md)", [&] {
     v.Field("enabled", c.tracking.enabled);
     v.Section("params", "", [&] { Visit(v, c.tracking.params); });
+    v.Field("people", c.tracking.people);
+    v.Section("people_params", "the same tracker for whole people (stable person ids)",
+              [&] { Visit(v, c.tracking.people_params); });
   });
 }
 

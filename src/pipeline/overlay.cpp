@@ -2,9 +2,11 @@
 
 #include "rgbdhand/overlay.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <utility>
 
 #include <opencv2/imgproc.hpp>
 
@@ -149,6 +151,43 @@ cv::Scalar IdColor(int id) {
   return cv::Scalar(c[0], c[1], c[2]);
 }
 
+namespace {
+
+/// The skeleton of each person: bones between found joints, a dot per joint (brighter = more
+/// confident) and the upper-body detection.
+void DrawSkeletons(cv::Mat& img, const FrameResult& r, int s) {
+  using J = BodyJoint;
+  static constexpr std::pair<J, J> kBones[] = {
+      {J::kHead, J::kNeck},          {J::kNeck, J::kLeftShoulder},      {J::kNeck, J::kRightShoulder},
+      {J::kNeck, J::kTorso},         {J::kLeftShoulder, J::kLeftElbow}, {J::kRightShoulder, J::kRightElbow},
+      {J::kLeftElbow, J::kLeftWrist}, {J::kRightElbow, J::kRightWrist}, {J::kLeftWrist, J::kLeftHand},
+      {J::kRightWrist, J::kRightHand}};
+  const auto at = [s](const JointEstimate& e) {
+    return cv::Point(static_cast<int>(std::lround(e.px.x * s)), static_cast<int>(std::lround(e.px.y * s)));
+  };
+  for (const PersonSummary& p : r.people) {
+    if (!p.skeleton) continue;
+    const Skeleton& sk = *p.skeleton;
+    const cv::Scalar colour = IdColor(100 + p.id);
+    for (const auto& [a, b] : kBones) {
+      if (sk[a].found() && sk[b].found()) cv::line(img, at(sk[a]), at(sk[b]), colour, 2, cv::LINE_AA);
+    }
+    for (BodyJoint j : AllBodyJoints()) {
+      const JointEstimate& e = sk[j];
+      if (!e.found()) continue;
+      const double c = std::clamp(e.confidence, 0.0, 1.0);
+      cv::circle(img, at(e), 3, cv::Scalar(255 * c, 255 * c, 255), cv::FILLED, cv::LINE_AA);
+    }
+    if (sk.upper_body_detected && !sk.upper_body_px.empty()) {
+      const cv::Rect b(sk.upper_body_px.x * s, sk.upper_body_px.y * s, sk.upper_body_px.width * s,
+                       sk.upper_body_px.height * s);
+      cv::rectangle(img, b, colour, 1, cv::LINE_4);
+    }
+  }
+}
+
+}  // namespace
+
 cv::Mat RenderOverlay(const RgbdFrame& frame, const FrameResult& r, const OverlayOptions& o) {
   if (frame.depth.empty() || frame.depth.type() != CV_16UC1 || frame.depth.size() != frame.calibration.depth.size()) {
     throw InvalidArgument("RenderOverlay: the frame's depth must be CV_16UC1 at the calibration's depth size");
@@ -172,6 +211,8 @@ cv::Mat RenderOverlay(const RgbdFrame& frame, const FrameResult& r, const Overla
     cv::resize(left, left, left.size() * s, 0, 0, cv::INTER_NEAREST);
     cv::resize(right, right, right.size() * s, 0, 0, cv::INTER_NEAREST);
   }
+  DrawSkeletons(left, r, s);
+  DrawSkeletons(right, r, s);
   if (o.people) {
     for (const PersonSummary& p : r.people) {
       const cv::Rect b(p.bbox_px.x * s, p.bbox_px.y * s, p.bbox_px.width * s, p.bbox_px.height * s);

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <map>
 #include <cmath>
 #include <sstream>
 
@@ -16,6 +17,7 @@
 #include "rgbdhand/gesture_model_io.h"
 #include "rgbdhand/object_model_io.h"
 #include "rgbdhand/objects.h"
+#include "rgbdhand/skeleton_io.h"
 #include "rgbdhand/skin_io.h"
 
 namespace rgbdhand {
@@ -87,6 +89,19 @@ std::optional<PlaneMode> PlaneModeFromString(std::string_view name) {
   return std::nullopt;
 }
 
+TrackerParams PeopleTrackerParams() {
+  TrackerParams p;
+  p.gate_m = 0.5;
+  p.max_gate_m = 1.0;
+  p.person_mismatch_m = 0;
+  p.confirm_hits = 1;
+  p.measurement_noise_m = 0.04;
+  p.process_noise_accel = 2.0;
+  p.gesture_window = 1;
+  p.gesture_min_frames = 1;
+  return p;
+}
+
 std::vector<std::string> PipelineConfig::Validate() const {
   std::vector<std::string> problems;
   auto add = [&](const std::string& prefix, const std::vector<std::string>& list) {
@@ -102,7 +117,9 @@ std::vector<std::string> PipelineConfig::Validate() const {
   add("pointing.plane_fit.", pointing.plane_fit.Validate());
   add("pointing.ray.", pointing.ray.Validate());
   add("tracking.params.", tracking.params.Validate());
+  add("tracking.people_params.", tracking.people_params.Validate());
   add("objects.segment.", objects.segment.Validate());
+  add("skeleton.params.", skeleton.params.Validate());
   if (!(objects.min_confidence >= 0 && objects.min_confidence <= 1)) {
     problems.push_back("objects.min_confidence must be in [0, 1]");
   }
@@ -166,7 +183,9 @@ struct Pipeline::Impl {
   std::optional<ObjectClassifier> object_classifier;
   ObjectSegmentParams object_segment;  ///< The model's when there is one.
   std::vector<std::string> pointing_gestures;
+  std::optional<SkeletonEstimator> skeleton;
   std::optional<HandTracker> tracker;
+  std::optional<HandTracker> people_tracker;
   int processed = 0;
   std::optional<int64_t> last_timestamp_us;
 
@@ -186,8 +205,15 @@ struct Pipeline::Impl {
         object_segment = object_classifier->model().segment;
       }
     }
+    if (config.skeleton.enabled) {
+      std::shared_ptr<UpperBodyDetector> detector;
+      if (config.skeleton.params.upper_body != UpperBodySource::kOff)
+        detector = LoadHaarUpperBodyDetector(config.skeleton.cascade);
+      skeleton.emplace(config.skeleton.params, std::move(detector));
+    }
     pointing_gestures = SplitList(config.pointing.gestures);
     if (config.tracking.enabled) tracker.emplace(config.tracking.params);
+    if (config.tracking.enabled && config.tracking.people) people_tracker.emplace(config.tracking.people_params);
   }
 
   bool IsPointingGesture(const std::string& gesture) const {
@@ -216,6 +242,7 @@ const PipelineConfig& Pipeline::config() const { return impl_->config; }
 
 void Pipeline::Reset() {
   if (impl_->tracker) impl_->tracker->Reset();
+  if (impl_->people_tracker) impl_->people_tracker->Reset();
   impl_->processed = 0;
   impl_->last_timestamp_us.reset();
 }
@@ -252,15 +279,41 @@ FrameResult Pipeline::Analyze(const RgbdFrame& input) const {
   result.timing_ms.hands = seg.timings.hands_ms;
   result.person_labels = seg.person_labels;
   for (const Person& p : seg.people) {
-    result.people.push_back({.id = p.id, .bbox_px = p.bbox_px, .distance_m = p.depth_m, .hand_ids = {}});
+    result.people.push_back({.id = p.id, .bbox_px = p.bbox_px, .distance_m = p.depth_m, .hand_ids = {}, .skeleton = {}});
+  }
+  std::vector<std::optional<HandAssignment>> arms(seg.hands.size());
+  if (impl_->skeleton) {
+    const auto t0 = Clock::now();
+    SkeletonResult sk = impl_->skeleton->Estimate(frame, seg);
+    for (Skeleton& s : sk.skeletons) {
+      for (PersonSummary& p : result.people)
+        if (p.id == s.person_id) p.skeleton = std::move(s);
+    }
+    for (size_t i = 0; i < sk.hands.size() && i < seg.hands.size(); ++i) {
+      if (sk.hands[i].person_id > 0) seg.hands[i].person_id = sk.hands[i].person_id;
+      arms[i] = sk.hands[i];
+    }
+    result.timing_ms.skeleton = MsSince(t0);
+  }
+  if (metric) {
+    // The centre a people tracker follows: the torso joint, else the box centre at the median depth.
+    for (PersonSummary& p : result.people) {
+      if (p.skeleton && (*p.skeleton)[BodyJoint::kTorso].found()) {
+        p.position_m = (*p.skeleton)[BodyJoint::kTorso].m;
+      } else if (std::isfinite(p.distance_m)) {
+        p.position_m = BackProject(frame.calibration.depth, p.bbox_px.x + 0.5 * (p.bbox_px.width - 1),
+                                   p.bbox_px.y + 0.5 * (p.bbox_px.height - 1), p.distance_m);
+      }
+    }
   }
 
   const HandDepth hand_depth{.depth = frame.depth, .depth_unit_m = frame.depth_unit_m,
                              .intrinsics = frame.calibration.depth};
   result.hands.reserve(seg.hands.size());
-  for (HandObservation& hand : seg.hands) {
+  for (size_t i = 0; i < seg.hands.size(); ++i) {
     HandResult hr;
-    hr.hand = std::move(hand);
+    hr.hand = std::move(seg.hands[i]);
+    hr.arm = arms[i];
     result.hands.push_back(std::move(hr));
   }
 
@@ -377,6 +430,30 @@ void Pipeline::Track(FrameResult& result) {
   }
   im.last_timestamp_us = result.timestamp_us;
   const int step = im.processed++;
+  std::map<int, int> person_track;  // frame-local person id -> person track id
+  double people_tracking_ms = 0;
+  if (im.people_tracker) {
+    const auto t0 = Clock::now();
+    std::vector<TrackerDetection> detections;
+    detections.reserve(result.people.size());
+    for (const PersonSummary& p : result.people) {
+      TrackerDetection d;
+      d.position_m = p.position_m;
+      d.position_px = {p.bbox_px.x + 0.5 * p.bbox_px.width, p.bbox_px.y + 0.5 * p.bbox_px.height};
+      detections.push_back(d);
+    }
+    TrackerUpdate update = im.people_tracker->Update(step, result.timestamp_us, detections);
+    for (size_t i = 0; i < result.people.size(); ++i) result.people[i].track_id = update.detection_track_ids[i];
+    person_track.clear();
+    for (const PersonSummary& p : result.people) person_track[p.id] = p.track_id;
+    for (TrackEvent& e : update.events) {
+      if (e.type != "track_start" && e.type != "track_end") continue;
+      e.type = e.type == "track_start" ? "person_start" : "person_end";
+      e.frame = result.frame;
+      result.events.push_back(std::move(e));
+    }
+    people_tracking_ms = MsSince(t0);
+  }
   if (im.tracker) {
     const auto t0 = Clock::now();
     std::vector<TrackerDetection> detections;
@@ -398,6 +475,11 @@ void Pipeline::Track(FrameResult& result) {
         target = t;
       }
       detections.push_back(DetectionFromHand(hr.hand, target));
+      // Person ids that mean the same person over frames (frame-local ones do not), or none.
+      if (im.people_tracker) {
+        const auto it = person_track.find(hr.hand.person_id);
+        detections.back().person_id = it != person_track.end() ? it->second : 0;
+      }
     }
     // The tracker counts steps of processed frames, so --every N does not look like dropouts.
     TrackerUpdate update = im.tracker->Update(step, result.timestamp_us, detections);
@@ -413,8 +495,8 @@ void Pipeline::Track(FrameResult& result) {
     }
     result.tracked = true;
     result.tracks = std::move(update.tracks);
-    result.events = std::move(update.events);
-    result.timing_ms.tracking = MsSince(t0);
+    for (TrackEvent& e : update.events) result.events.push_back(std::move(e));
+    result.timing_ms.tracking = MsSince(t0) + people_tracking_ms;
     result.timing_ms.total += result.timing_ms.tracking;
   }
   // Rays are kept for pointing hands only (the smoothed gesture decides when there is one).
@@ -437,6 +519,13 @@ void Pipeline::Track(FrameResult& result) {
 std::vector<TrackEvent> Pipeline::Finish(int last_frame, int64_t timestamp_us) {
   if (!impl_->tracker) return {};
   std::vector<TrackEvent> events = impl_->tracker->Finish(impl_->processed, timestamp_us);
+  if (impl_->people_tracker) {
+    for (TrackEvent& e : impl_->people_tracker->Finish(impl_->processed, timestamp_us)) {
+      if (e.type != "track_end") continue;
+      e.type = "person_end";
+      events.push_back(std::move(e));
+    }
+  }
   for (TrackEvent& e : events) e.frame = last_frame;
   return events;
 }

@@ -344,34 +344,53 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
     });
     int extra = 0;
     for (int k : order) {
-      if (extra >= pp.max_peaks || next_label > 254 || stats.at<int>(k, cv::CC_STAT_AREA) < pp.min_peak_px) break;
-      // A seed: the piece's pixel at its first row's middle run (any pixel of the piece will do).
+      if (extra >= 2 * pp.max_peaks || next_label > 254 || stats.at<int>(k, cv::CC_STAT_AREA) < pp.min_peak_px) break;
+      // A seed: an interior pixel of the piece (its 4-neighbours in the piece, within a growing step
+      // in depth), searched from the piece's middle row, so that a flying pixel at an edge does not
+      // stand for the piece. A seed whose growing stays small is tried again elsewhere.
       const int top = stats.at<int>(k, cv::CC_STAT_TOP), left = stats.at<int>(k, cv::CC_STAT_LEFT);
       const int w = stats.at<int>(k, cv::CC_STAT_WIDTH), h = stats.at<int>(k, cv::CC_STAT_HEIGHT);
-      cv::Point seed(-1, -1);
       const int mid_row = top + h / 2;
-      for (int dr = 0; dr < h && seed.x < 0; ++dr) {
-        const int r = top + ((mid_row - top + dr) % h);
-        const int* l = cc.ptr<int>(r);
-        for (int c = left; c < left + w; ++c) {
-          if (l[c] == k && !inner.at<uint8_t>(r, c)) {
-            seed = {c, r};
-            break;
-          }
+      const auto interior = [&](int r, int c) {
+        if (r <= 0 || c <= 0 || r >= depth.rows - 1 || c >= depth.cols - 1) return false;
+        const float d0 = depth_f.at<float>(r, c);
+        const cv::Point nb[4] = {{c - 1, r}, {c + 1, r}, {c, r - 1}, {c, r + 1}};
+        for (const cv::Point& q : nb) {
+          if (cc.at<int>(q) != k || inner.at<uint8_t>(q) || std::abs(depth_f.at<float>(q) - d0) > step) return false;
         }
+        return true;
+      };
+      // Every sizeable layer of the piece is grown (two people's trunks cut off from their heads may
+      // be one piece): seeds are taken in scan order, and the scan resumes after the last seed (a
+      // pixel passed over stays unusable: growing only takes pixels away).
+      int scan_dr = 0, scan_c = left;
+      for (int attempt = 0; attempt < 16 && next_label <= 254 && extra < 2 * pp.max_peaks; ++attempt) {
+        cv::Point seed(-1, -1);
+        for (; scan_dr < h && seed.x < 0; ++scan_dr, scan_c = left) {
+          const int r = top + ((mid_row - top + scan_dr) % h);
+          const int* l = cc.ptr<int>(r);
+          for (int c = scan_c; c < left + w; ++c) {
+            if (l[c] == k && !inner.at<uint8_t>(r, c) && interior(r, c)) {
+              seed = {c, r};
+              scan_c = c + 1;
+              break;
+            }
+          }
+          if (seed.x >= 0) break;
+        }
+        if (seed.x < 0) break;
+        cv::Rect box;
+        const int label = next_label++;
+        const int area = cv::floodFill(depth_f, flood, seed, cv::Scalar(0), &box, cv::Scalar(step), cv::Scalar(step),
+                                       4 | cv::FLOODFILL_MASK_ONLY | (label << 8));
+        ++extra;
+        if (area < pp.min_part_px) continue;
+        Part part;
+        part.label = label;
+        part.bbox = box;
+        part.area = area;
+        parts.push_back(part);
       }
-      if (seed.x < 0) continue;
-      cv::Rect box;
-      const int label = next_label++;
-      const int area = cv::floodFill(depth_f, flood, seed, cv::Scalar(0), &box, cv::Scalar(step), cv::Scalar(step),
-                                     4 | cv::FLOODFILL_MASK_ONLY | (label << 8));
-      ++extra;
-      if (area < pp.min_part_px) continue;
-      Part part;
-      part.label = label;
-      part.bbox = box;
-      part.area = area;
-      parts.push_back(part);
     }
   }
 
@@ -379,7 +398,7 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
   // Depth percentiles by counting (the same order statistics nth_element would give).
   std::vector<int> depth_count(65536, 0);
   const double img_area = double(depth.rows) * depth.cols;
-  for (Part& part : parts) {
+  const auto percentiles = [&](Part& part) {
     size_t count = 0;
     int dmin = 65535, dmax = 0;
     for (int r = part.bbox.y; r < part.bbox.br().y; ++r) {
@@ -393,7 +412,7 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
         dmax = std::max(dmax, int(d[c]));
       }
     }
-    if (count == 0) continue;
+    if (count == 0) return false;
     auto pct = [&](double q) {
       const size_t k = std::min(count - 1, size_t(q * double(count)));  // 0-based rank
       size_t seen = 0;
@@ -407,13 +426,52 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
     part.p50 = pct(0.5);
     part.p95 = pct(0.95);
     std::fill(depth_count.begin() + dmin, depth_count.begin() + dmax + 1, 0);
+    return true;
+  };
+  for (Part& part : parts) percentiles(part);
+  // One person cut in two by a nearer layer across it (a forearm raised across the chest or the
+  // neck separates head and shoulders from the trunk): pieces at about the same depth, one above the
+  // other in the image, become one part again before the person-size test.
+  if (s.metric ? pp.merge_step_m > 0 : pp.merge_step_units > 0) {
+    const double merge_units = s.metric ? pp.merge_step_m / s.unit_m : pp.merge_step_units;
+    bool merged = true;
+    while (merged) {
+      merged = false;
+      for (size_t i = 0; i < parts.size() && !merged; ++i) {
+        for (size_t j = 0; j < parts.size() && !merged; ++j) {
+          Part& a = parts[i];
+          Part& b = parts[j];
+          if (i == j || a.area == 0 || b.area == 0 || a.area < b.area) continue;
+          if (std::abs(a.p50 - b.p50) > merge_units) continue;
+          const int overlap_x = std::min(a.bbox.br().x, b.bbox.br().x) - std::max(a.bbox.x, b.bbox.x);
+          if (overlap_x < 0.5 * std::min(a.bbox.width, b.bbox.width)) continue;
+          const int gap_y = std::max(a.bbox.y, b.bbox.y) - std::min(a.bbox.br().y, b.bbox.br().y);
+          const double z = s.metric ? a.p50 * s.unit_m : 0;
+          const int max_gap = s.metric ? int(std::lround(pp.merge_gap_m * s.k.fy / z))
+                                       : int(std::lround(pp.attach_margin_fraction * depth.rows));
+          if (gap_y > max_gap) continue;
+          // Same depth, stacked, close: b joins a.
+          cv::Mat roi = inner(b.bbox);
+          roi.setTo(a.label, roi == b.label);
+          a.bbox |= b.bbox;
+          a.area += b.area;
+          b.area = 0;
+          percentiles(a);
+          merged = true;
+        }
+      }
+    }
+    parts.erase(std::remove_if(parts.begin(), parts.end(), [](const Part& q) { return q.area == 0; }), parts.end());
+  }
+  for (Part& part : parts) {
     if (s.metric) {
       const double z = part.p50 * s.unit_m;
       const double mpp = z / s.k.fx;  // metres per pixel at the median depth
       const double area_m2 = part.area * mpp * mpp;
       const double w = part.bbox.width * mpp, h = part.bbox.height * z / s.k.fy;
       const double extent = (part.p95 - part.p05) * s.unit_m;
-      part.wall = w > pp.max_width_m || h > pp.max_height_m || extent > pp.max_depth_extent_m;
+      part.wall = w > pp.max_width_m || h > pp.max_height_m || extent > pp.max_depth_extent_m ||
+                  extent > pp.max_extent_per_width * w;
       part.person = area_m2 >= pp.min_area_m2 && h >= pp.min_height_m && !part.wall;
       if (!part.wall && area_m2 >= pp.min_area_m2 && pp.min_plane_rms_m > 0) {
         // A wall strip or a door is flat; a person is not: the RMS distance of the part's points

@@ -94,9 +94,13 @@ std::vector<std::string> PersonParams::Validate() const {
   if (!(max_width_m > 0)) e.push_back("max_width_m must be > 0");
   if (!(max_height_m > min_height_m)) e.push_back("max_height_m must be > min_height_m");
   Positive(e, "max_depth_extent_m", max_depth_extent_m);
+  Positive(e, "max_extent_per_width", max_extent_per_width);
   Range(e, "min_area_fraction", min_area_fraction, 1e-6, 1);
   if (!(max_area_fraction > min_area_fraction && max_area_fraction <= 1))
     e.push_back("max_area_fraction must be in (min_area_fraction, 1]");
+  Range(e, "merge_step_m", merge_step_m, 0, 2);
+  Range(e, "merge_gap_m", merge_gap_m, 0, 2);
+  Range(e, "merge_step_units", merge_step_units, 0, 1e6);
   Range(e, "min_part_px", min_part_px, 1, 1e9);
   Range(e, "max_people", max_people, 1, 32);
   return e;

@@ -55,15 +55,91 @@ std::vector<std::string> PersonSpec::Validate() const {
   return problems;
 }
 
+namespace {
+
+/// One arm as built: the joints and, for a hanging arm, the closed hand's centre.
+struct ArmPose {
+  cv::Vec3d shoulder, elbow, wrist, hand;
+  bool raised = false;
+};
+
+/// The skeleton of a person: every point AddPerson builds primitives from, so that the ground-truth
+/// joints (PersonJointPositions) are the body as drawn.
+struct PersonPose {
+  Body body;
+  double s = 1;
+  cv::Vec3d feet{0, 0, 0};
+  cv::Vec3d pelvis, torso, neck_bottom, neck_top, head;
+  std::array<ArmPose, 2> arms;  // index 0 = the person's left (camera +x)
+
+  /// A point `height` above the floor, `x` to the side and `dz` back, in body units.
+  cv::Vec3d At(double x, double height, double dz = 0) const {
+    // Camera y points down: a height h above the floor is y = floor - h.
+    return {feet[0] + s * x, feet[1] - s * height, feet[2] + s * dz};
+  }
+};
+
+PersonPose SolvePose(const PersonSpec& spec) {
+  PersonPose pose;
+  const Body& b = pose.body;
+  pose.s = spec.size_scale;
+  pose.feet = spec.feet_m;
+  const double s = pose.s;
+  pose.pelvis = pose.At(0, b.pelvis_height);
+  pose.torso = pose.At(0, b.torso_height);
+  pose.neck_bottom = pose.At(0, b.neck_bottom);
+  pose.neck_top = pose.At(0, b.neck_top);
+  pose.head = pose.At(0, b.head_height);
+  for (int arm = 0; arm < 2; ++arm) {
+    // Index 0 is the person's left, which faces the camera's +x.
+    const double side = arm == 0 ? 1.0 : -1.0;
+    ArmPose& a = pose.arms[arm];
+    a.shoulder = pose.At(side * b.shoulder_half_width, b.shoulder_height);
+    const std::optional<HandGeometry>& hand = spec.raised_hands[arm];
+    a.raised = hand.has_value();
+    if (hand) {
+      a.wrist = hand->wrist_m;
+      a.elbow = SolveElbow(a.shoulder, a.wrist, s * b.upper_arm_length, s * b.forearm_length,
+                           hand->forearm_direction + cv::Vec3d(0.3 * side, 0.5, 0.3));
+      a.hand = hand->palm_center_m;
+    } else {
+      a.elbow = a.shoulder + s * cv::Vec3d(side * 0.04, b.upper_arm_length, 0.0);
+      a.wrist = a.elbow + s * cv::Vec3d(side * 0.01, b.forearm_length, -0.03);
+      a.hand = a.wrist + s * cv::Vec3d(0, 0.07, 0);
+    }
+  }
+  return pose;
+}
+
+}  // namespace
+
+std::array<cv::Vec3d, kBodyJointCount> PersonJointPositions(const PersonSpec& spec) {
+  ThrowIfInvalid(spec.Validate(), "PersonJointPositions");
+  const PersonPose pose = SolvePose(spec);
+  std::array<cv::Vec3d, kBodyJointCount> j{};
+  const auto set = [&j](BodyJoint joint, const cv::Vec3d& p) { j[static_cast<int>(joint)] = p; };
+  set(BodyJoint::kHead, pose.head);
+  set(BodyJoint::kNeck, pose.neck_bottom);
+  set(BodyJoint::kTorso, pose.torso);
+  const ArmPose& left = pose.arms[0];
+  const ArmPose& right = pose.arms[1];
+  set(BodyJoint::kLeftShoulder, left.shoulder);
+  set(BodyJoint::kRightShoulder, right.shoulder);
+  set(BodyJoint::kLeftElbow, left.elbow);
+  set(BodyJoint::kRightElbow, right.elbow);
+  set(BodyJoint::kLeftWrist, left.wrist);
+  set(BodyJoint::kRightWrist, right.wrist);
+  set(BodyJoint::kLeftHand, left.hand);
+  set(BodyJoint::kRightHand, right.hand);
+  return j;
+}
+
 void AddPerson(Scene& scene, const PersonSpec& spec) {
   ThrowIfInvalid(spec.Validate(), "AddPerson");
-  const Body b;
-  const double s = spec.size_scale;
-  const cv::Vec3d& f = spec.feet_m;
-  // Camera y points down: a height h above the floor is y = floor - h.
-  const auto at = [&](double x, double height, double dz = 0) {
-    return cv::Vec3d(f[0] + s * x, f[1] - s * height, f[2] + s * dz);
-  };
+  const PersonPose pose = SolvePose(spec);
+  const Body& b = pose.body;
+  const double s = pose.s;
+  const auto at = [&pose](double x, double height) { return pose.At(x, height); };
   const auto add = [&](const Primitive& p, const cv::Vec3f& albedo) {
     scene.primitives.push_back(p.WithAlbedo(albedo).WithLabels(0, spec.id));
   };
@@ -73,37 +149,22 @@ void AddPerson(Scene& scene, const PersonSpec& spec) {
                            at(side * (b.hip_half_width + 0.01), b.ankle_height), s * b.leg_radius),
         spec.trousers_bgr);
   }
-  add(Primitive::Ellipsoid(at(0, b.pelvis_height), eye, s * b.pelvis_semi), spec.trousers_bgr);
-  add(Primitive::Ellipsoid(at(0, b.torso_height), eye, s * b.torso_semi), spec.shirt_bgr);
-  add(Primitive::Capsule(at(0, b.neck_bottom), at(0, b.neck_top), s * b.neck_radius),
-      spec.skin_bgr);
-  const cv::Vec3d head = at(0, b.head_height);
-  add(Primitive::Ellipsoid(head, eye, s * b.head_semi), spec.skin_bgr);
-  add(Primitive::Ellipsoid(head + s * b.hair_offset, eye, s * b.hair_semi), spec.hair_bgr);
+  add(Primitive::Ellipsoid(pose.pelvis, eye, s * b.pelvis_semi), spec.trousers_bgr);
+  add(Primitive::Ellipsoid(pose.torso, eye, s * b.torso_semi), spec.shirt_bgr);
+  add(Primitive::Capsule(pose.neck_bottom, pose.neck_top, s * b.neck_radius), spec.skin_bgr);
+  add(Primitive::Ellipsoid(pose.head, eye, s * b.head_semi), spec.skin_bgr);
+  add(Primitive::Ellipsoid(pose.head + s * b.hair_offset, eye, s * b.hair_semi), spec.hair_bgr);
 
-  for (int arm = 0; arm < 2; ++arm) {
-    // Index 0 is the person's left, which faces the camera's +x.
-    const double side = arm == 0 ? 1.0 : -1.0;
-    const cv::Vec3d shoulder = at(side * b.shoulder_half_width, b.shoulder_height);
-    cv::Vec3d elbow, wrist;
-    const std::optional<HandGeometry>& hand = spec.raised_hands[arm];
-    if (hand) {
-      wrist = hand->wrist_m;
-      elbow = SolveElbow(shoulder, wrist, s * b.upper_arm_length, s * b.forearm_length,
-                         hand->forearm_direction + cv::Vec3d(0.3 * side, 0.5, 0.3));
-    } else {
-      elbow = shoulder + s * cv::Vec3d(side * 0.04, b.upper_arm_length, 0.0);
-      wrist = elbow + s * cv::Vec3d(side * 0.01, b.forearm_length, -0.03);
-      add(Primitive::Ellipsoid(wrist + s * cv::Vec3d(0, 0.07, 0), eye, s * b.closed_hand_semi),
-          spec.skin_bgr);
-    }
+  for (const ArmPose& a : pose.arms) {
+    const cv::Vec3d &shoulder = a.shoulder, &elbow = a.elbow, &wrist = a.wrist;
+    if (!a.raised) add(Primitive::Ellipsoid(a.hand, eye, s * b.closed_hand_semi), spec.skin_bgr);
     add(Primitive::Capsule(shoulder, elbow, s * b.upper_arm_radius), spec.shirt_bgr);
     const cv::Vec3d sleeve_end = elbow + b.sleeve_fraction * (wrist - elbow);
     add(Primitive::Capsule(elbow, sleeve_end, s * b.forearm_radius), spec.shirt_bgr);
     // A raised arm's capsule ends one radius short of the wrist, so that its cap stops at the wrist
     // and the hand (cut at the wrist) is all hand.
     const cv::Vec3d along = (elbow - wrist) / std::max(cv::norm(elbow - wrist), 1e-9);
-    const cv::Vec3d wrist_end = hand ? cv::Vec3d(wrist + s * b.wrist_radius * along) : wrist;
+    const cv::Vec3d wrist_end = a.raised ? cv::Vec3d(wrist + s * b.wrist_radius * along) : wrist;
     add(Primitive::Capsule(sleeve_end, wrist_end, s * b.wrist_radius), spec.skin_bgr);
   }
 }

@@ -289,6 +289,86 @@ struct PersonTrack {
   Wave sway;
 };
 
+/// A box on the floor (camera x and z), metres.
+struct Footprint {
+  double x_lo = 0, x_hi = 0, z_lo = 0, z_hi = 0;
+  bool Overlaps(double x, double z, double radius) const {
+    return x + radius > x_lo && x - radius < x_hi && z + radius > z_lo && z - radius < z_hi;
+  }
+};
+
+/// How far a person (with sway, hand paths, held objects) can reach from the point between the
+/// feet, metres: to camera -x (the person's right) and +x, towards the camera and away,
+/// and the height of the highest joint that must stay in view.
+struct PersonReach {
+  std::vector<Footprint> boxes;  // relative to the feet: the body, each raised hand
+  double top_height_m = 0;
+  double front_m = 0;  // nearest reach towards the camera
+  /// The u = x / z range the boxes span with the feet at (x, z), from the box corners.
+  std::pair<double, double> SpanU(double x, double z) const {
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    for (const Footprint& b : boxes) {
+      for (double bx : {b.x_lo, b.x_hi}) {
+        for (double bz : {b.z_lo, b.z_hi}) {
+          lo = std::min(lo, (x + bx) / (z + bz));
+          hi = std::max(hi, (x + bx) / (z + bz));
+        }
+      }
+    }
+    return {lo, hi};
+  }
+  Footprint Bounds(double x, double z) const {
+    Footprint f{x + boxes[0].x_lo, x + boxes[0].x_hi, z + boxes[0].z_lo, z + boxes[0].z_hi};
+    for (const Footprint& b : boxes) {
+      f.x_lo = std::min(f.x_lo, x + b.x_lo);
+      f.x_hi = std::max(f.x_hi, x + b.x_hi);
+      f.z_lo = std::min(f.z_lo, z + b.z_lo);
+      f.z_hi = std::max(f.z_hi, z + b.z_hi);
+    }
+    return f;
+  }
+};
+
+/// LayoutPeople's bounds: half width of a body with hanging arms (and the upper arms of raised
+/// ones) per size_scale, and how far a hand reaches sideways or forwards from its wrist per scale.
+constexpr double kBodyHalfWidth = 0.29;
+constexpr double kHandReach = 0.19;
+
+double WaveBound(const Wave& w) { return std::abs(w.amplitude[0]) + std::abs(w.amplitude[1]); }
+
+
+}  // namespace
+
+PersonGroundTruth ComputePersonGroundTruth(const PersonSpec& spec, double skin_tone,
+                                           const cv::Mat& person_mask,
+                                           const CameraIntrinsics& k) {
+  if (person_mask.type() != CV_8UC1 || person_mask.size() != k.size()) {
+    throw InvalidArgument(
+        "ComputePersonGroundTruth: person_mask must be CV_8UC1 at the depth size");
+  }
+  PersonGroundTruth g;
+  g.id = spec.id;
+  g.skin_tone = skin_tone;
+  g.feet_m = spec.feet_m;
+  g.mask_area_px = cv::countNonZero(person_mask == spec.id);
+  const std::array<cv::Vec3d, kBodyJointCount> joints = PersonJointPositions(spec);
+  for (int j = 0; j < kBodyJointCount; ++j) {
+    JointGroundTruth& t = g.joints[j];
+    t.position_m = joints[j];
+    if (!(t.position_m[2] > 0)) continue;  // behind the camera: no pixel, not visible
+    const cv::Point2d px = Project(k, cv::Point3d(t.position_m));
+    t.pixel = {px.y, px.x};
+    if (!(std::abs(px.x) < 1e6 && std::abs(px.y) < 1e6)) continue;
+    const int row = static_cast<int>(std::lround(px.y));
+    const int col = static_cast<int>(std::lround(px.x));
+    t.visible = row >= 0 && row < k.height && col >= 0 && col < k.width &&
+                person_mask.at<uchar>(row, col) == spec.id;
+  }
+  return g;
+}
+
+namespace {
+
 }  // namespace
 
 std::string ToString(MotionMode mode) { return mode == MotionMode::kStatic ? "static" : "path"; }
@@ -327,7 +407,7 @@ std::vector<std::string> SynthParams::Validate() const {
         "frames must be in [1, 1000000] (got " + std::to_string(frames) + ")");
   range(hands_per_person == 1 || hands_per_person == 2,
         "hands_per_person must be 1 or 2 (got " + std::to_string(hands_per_person) + ")");
-  range(people == 1 || people == 2, "people must be 1 or 2 (got " + std::to_string(people) + ")");
+  range(people >= 1 && people <= 6, "people must be 1..6 (got " + std::to_string(people) + ")");
   for (const std::string& s : noise.Validate()) p.push_back(s);
   range(skin_tone < 0 || skin_tone <= 1, "skin_tone must be < 0 (random) or in [0, 1]");
   range(person_min_depth_m >= 0.6 && person_max_depth_m <= 4.0 &&
@@ -499,9 +579,16 @@ struct SynthSequence::Impl {
   cv::Matx33d table_rotation = cv::Matx33d::eye();
   double table_half_x_m = 0.5, table_half_z_m = 0.35;
   std::vector<std::pair<cv::Vec3d, double>> table_clutter;
+  // Three or more people (LayoutPeople): the floor footprint of everything each person can reach,
+  // which the room's table and clutter must stay clear of. Empty for one or two people.
+  std::vector<Footprint> person_footprints;
 
   void BuildRoom(SynthRng& rng, double farthest_person_z);
   void BuildPeople(SynthRng& rng);
+  void LayoutPeople(SynthRng& rng);
+  bool LayoutPeople(SynthRng& rng, bool with_objects);
+  /// The scene at a time; `specs` (optional) receives the people as placed.
+  Scene BuildScene(double time_s, std::vector<PersonSpec>* specs) const;
   void DrawHeldObjects(SynthRng& rng);
   void PlaceTableObjects(SynthRng& rng);
   static size_t SegmentAt(const HandTrack& h, double t);
@@ -510,9 +597,22 @@ struct SynthSequence::Impl {
 
 void SynthSequence::Impl::BuildRoom(SynthRng& rng, double farthest_person_z) {
   const double camera_height = rng.Uniform(0.9, 1.4);
-  const double back_z = std::max(farthest_person_z + rng.Uniform(1.0, 2.0), rng.Uniform(4.0, 6.0));
-  const double left_x = -rng.Uniform(2.2, 3.2);
-  const double right_x = rng.Uniform(2.2, 3.2);
+  double back_z = std::max(farthest_person_z + rng.Uniform(1.0, 2.0), rng.Uniform(4.0, 6.0));
+  double left_x = -rng.Uniform(2.2, 3.2);
+  double right_x = rng.Uniform(2.2, 3.2);
+  // Three or more people: the walls stand clear of everyone's reach, with room for the table
+  // behind them (below).
+  const std::vector<Footprint>& crowd = person_footprints;
+  for (const Footprint& f : crowd) {
+    left_x = std::min(left_x, f.x_lo - 0.4);
+    right_x = std::max(right_x, f.x_hi + 0.4);
+    back_z = std::max(back_z, f.z_hi + 1.8);
+  }
+  const auto clear_of_people = [&crowd](double x, double z, double radius) {
+    for (const Footprint& f : crowd)
+      if (f.Overlaps(x, z, radius + 0.1)) return false;
+    return true;
+  };
   const double ceiling_y = camera_height - rng.Uniform(2.5, 2.9);
   const cv::Vec3f wall = Jitter({0.78f, 0.82f, 0.84f}, 0.12, rng);
   const cv::Vec3f floor =
@@ -531,9 +631,24 @@ void SynthSequence::Impl::BuildRoom(SynthRng& rng, double farthest_person_z) {
                       .WithAlbedo(Jitter(kWood, 0.05, rng)));
   // A table to one side, clear of the people.
   const double side = rng.Bernoulli(0.5) ? 1.0 : -1.0;
-  const double table_x =
-      side * rng.Uniform(1.4, std::min(2.0, (side > 0 ? right_x : -left_x) - 0.6));
-  const double table_z = rng.Uniform(1.6, std::max(1.7, back_z - 1.0));
+  double table_x = side * rng.Uniform(1.4, std::min(2.0, (side > 0 ? right_x : -left_x) - 0.6));
+  double table_z = rng.Uniform(1.6, std::max(1.7, back_z - 1.0));
+  if (!crowd.empty()) {
+    // Anywhere in the room clear of the people (its legs and clutter within 0.62 m of its centre),
+    // else behind them all.
+    constexpr double kTableRadiusM = 0.62;
+    SynthRng table_rng = SynthRng::Derive(seed, 9);
+    for (int attempt = 0; attempt < 100 && !clear_of_people(table_x, table_z, kTableRadiusM);
+         ++attempt) {
+      table_x = table_rng.Uniform(left_x + 0.7, right_x - 0.7);
+      table_z = table_rng.Uniform(1.2, back_z - 0.7);
+    }
+    if (!clear_of_people(table_x, table_z, kTableRadiusM)) {
+      double behind = 0;
+      for (const Footprint& f : crowd) behind = std::max(behind, f.z_hi);
+      table_z = behind + 0.1 + kTableRadiusM + 0.05;
+    }
+  }
   const double table_top_y = camera_height - 0.75;
   const cv::Matx33d table_rot = Yaw(rng.Uniform(-0.3, 0.3));
   const cv::Vec3d half{0.5, 0.02, 0.35};
@@ -565,6 +680,8 @@ void SynthSequence::Impl::BuildRoom(SynthRng& rng, double farthest_person_z) {
       const double fx =
           rng.Bernoulli(0.5) ? rng.Uniform(1.0, right_x - 0.3) : rng.Uniform(left_x + 0.3, -1.0);
       base = {fx, camera_height, rng.Uniform(1.2, back_z - 0.3)};
+      // Three or more people: floor clutter in anyone's way goes to the back wall instead.
+      if (!clear_of_people(base[0], base[2], 0.5 * std::hypot(w, d))) base[2] = back_z - 0.3;
     }
     const cv::Matx33d rot = Yaw(rng.Uniform(-kPi, kPi));
     const cv::Vec3f material = RandomClutterMaterial(rng);
@@ -591,6 +708,9 @@ void SynthSequence::Impl::BuildPeople(SynthRng& rng) {
   const std::vector<Gesture> gestures = params.gestures.empty() ? AllGestures() : params.gestures;
   const double duration_s = params.frames / params.frame_rate_hz + 1.0;
   const CameraIntrinsics& k = calibration.depth;
+  // Three or more people stand side by side (LayoutPeople): their raised hands stay nearer the
+  // body and they sway less, so that six fit in the view.
+  const bool crowd = params.people > 2 && params.pose_mode == PoseMode::kPerson;
   int next_hand_id = 1;
   for (int pi = 0; pi < params.people; ++pi) {
     PersonTrack person;
@@ -622,7 +742,8 @@ void SynthSequence::Impl::BuildPeople(SynthRng& rng) {
       const double toward_left =
           h.side == HandSide::kLeft ? 1.0 : -1.0;  // the person's left is camera +x
       if (params.pose_mode == PoseMode::kPerson) {
-        h.wrist_offset_m = {spec.size_scale * toward_left * rng.Uniform(0.15, 0.3),
+        const double lateral = crowd ? rng.Uniform(0.0, 0.1) : rng.Uniform(0.15, 0.3);
+        h.wrist_offset_m = {spec.size_scale * toward_left * lateral,
                             -spec.size_scale * rng.Uniform(1.15, 1.5), -rng.Uniform(0.2, 0.4)};
         h.roll_rad = rng.Uniform(-params.in_plane_range_deg, params.in_plane_range_deg) * kDeg;
       } else {
@@ -640,7 +761,7 @@ void SynthSequence::Impl::BuildPeople(SynthRng& rng) {
       }
       h.tilt_rad = std::sqrt(rng.Uniform()) * params.out_of_plane_cone_deg * kDeg * 0.8;
       h.tilt_axis_rad = rng.Uniform(0, 2 * kPi);
-      for (Wave& w : h.path) w = Wave::Random(0.1, rng);
+      for (int a = 0; a < 3; ++a) h.path[a] = Wave::Random(crowd && a == 0 ? 0.025 : 0.1, rng);
       h.roll_wave = Wave::Random(15 * kDeg, rng);
       h.tilt_wave = Wave::Random(params.out_of_plane_cone_deg * kDeg * 0.2, rng);
       // Gesture schedule. A hand holding an object keeps a fist.
@@ -666,10 +787,129 @@ void SynthSequence::Impl::BuildPeople(SynthRng& rng) {
       person_hands.push_back(h);
     }
     spec.feet_m = {x, 0, z};
-    person.sway = Wave::Random(0.05, rng);
+    person.sway = Wave::Random(crowd ? 0.015 : 0.05, rng);
     people.push_back(person);
     for (const HandTrack& h : person_hands) hands.push_back(h);
   }
+}
+
+void SynthSequence::Impl::LayoutPeople(SynthRng& rng) {
+  // Held objects widen a hand's reach a lot (a book is 0.3 m across): when the slices cannot make
+  // room for them, lay out the people without them (the objects may then reach into a neighbour's
+  // slice).
+  const SynthRng start = rng;
+  if (!LayoutPeople(rng, /*with_objects=*/true)) {
+    rng = start;
+    if (!LayoutPeople(rng, /*with_objects=*/false)) {
+      throw InvalidArgument("SynthSequence: " + std::to_string(people.size()) +
+                            " people do not fit side by side in the depth camera's view even at " +
+                            "4.0 m; use fewer people or a wider camera");
+    }
+  }
+}
+
+bool SynthSequence::Impl::LayoutPeople(SynthRng& rng, bool with_objects) {
+  // Everything each person can reach: the body (hanging arms at 0.28 m), each raised hand (wrist
+  // offset, its path, the hand's length, the widest object it holds, on either side), the sway.
+  std::vector<PersonReach> reach;
+  for (const PersonTrack& person : people) {
+    const double s = person.spec.size_scale;
+    const double sway_m = WaveBound(person.sway);
+    PersonReach r;
+    // The body with hanging arms (0.28 m to the side) and the upper arms of raised ones.
+    const double body_m = kBodyHalfWidth * s + sway_m;
+    r.boxes.push_back({-body_m, body_m, -0.16 * s, 0.16 * s});
+    r.front_m = 0.16 * s;
+    r.top_height_m = 1.66 * s;  // the head centre
+    for (const HandTrack& h : hands) {
+      if (h.person_index != static_cast<int>(&person - people.data())) continue;
+      double object_m = 0;
+      for (const HeldObject& o : with_objects ? h.held : std::vector<HeldObject>{}) {
+        // Horizontal extent of the object, upright within the tilt, any yaw, plus its gap.
+        const cv::Vec3d& size = o.spec.size_m;
+        object_m = std::max(object_m, std::hypot(size[0], size[2]) +
+                                          std::sin(kHeldTiltMaxDeg * kDeg) * size[1] + 0.02);
+      }
+      // The hand within its length of the wrist sideways (fingers up, rolled), the forearm behind.
+      const double side_m = kHandReach * h.scale + object_m + WaveBound(h.path[0]) + sway_m;
+      const double depth_m = kHandReach * h.scale + object_m + 0.5 * WaveBound(h.path[2]);
+      const cv::Vec3d& w = h.wrist_offset_m;
+      r.boxes.push_back({w[0] - side_m, w[0] + side_m, w[2] - depth_m, 0.16 * s});
+      r.front_m = std::max(r.front_m, -w[2] + depth_m);
+      // The palm centre is within a palm length of the wrist.
+      r.top_height_m = std::max(r.top_height_m, -w[1] + WaveBound(h.path[1]) + 0.1 * h.scale);
+    }
+    reach.push_back(r);
+  }
+
+  // Each person gets their own slice of the horizontal view (in u = x / z, which a box spans from
+  // its corners), left to right in id order, so nobody can touch or hide anyone else. Depths are
+  // drawn in the params' range, raised where the highest joint would leave the top of the image
+  // (the camera height is the room's, drawn from its own stream); when the slices do not fit, all
+  // are pushed back towards 4.0 m in tenths.
+  const CameraIntrinsics& k = calibration.depth;
+  SynthRng room_rng = SynthRng::Derive(seed, 2);
+  const double camera_height = room_rng.Uniform(0.9, 1.4);  // BuildRoom's first draw
+  constexpr double kMarginPx = 3;
+  constexpr double kFarthestM = 4.0;
+  constexpr double kMinGapU = 0.005;  // between two slices
+  const double u_min = (kMarginPx - k.cx) / k.fx;
+  const double u_max = (k.width - 1 - kMarginPx - k.cx) / k.fx;
+  const double top_v = (k.cy - kMarginPx) / k.fy;  // tan of the angle above the axis
+  const int n = static_cast<int>(people.size());
+  std::vector<double> z(n);
+  for (int i = 0; i < n; ++i) {
+    const PersonReach& r = reach[i];
+    const double above_m = r.top_height_m - camera_height;
+    const double z_top = above_m > 0 ? r.front_m + above_m / top_v : 0.0;
+    const double lo =
+        std::min(std::max({params.person_min_depth_m, z_top, r.front_m + 0.3}), kFarthestM);
+    const double hi = std::max(params.person_max_depth_m, lo);
+    z[i] = rng.Uniform(lo, hi);
+  }
+  // Slack between slices, as fractions drawn once.
+  std::vector<double> gap_weight(n + 1);
+  double weight_sum = 0;
+  for (double& g : gap_weight) weight_sum += (g = rng.Uniform(0.2, 1.0));
+  // Places person i with the left edge of its slice at u_lo; returns its feet x and right edge.
+  const auto place = [&](int i, double zi, double u_lo, double* x) {
+    // The left edge grows with x: bisect for the x that puts it at u_lo.
+    double a = -50, b = 50;
+    for (int it = 0; it < 80; ++it) {
+      const double mid = 0.5 * (a + b);
+      (reach[i].SpanU(mid, zi).first < u_lo ? a : b) = mid;
+    }
+    *x = b;
+    return reach[i].SpanU(b, zi).second;
+  };
+  const auto pack = [&](const std::vector<double>& zs, double slack, std::vector<double>* xs) {
+    double u = u_min;
+    for (int i = 0; i < n; ++i) {
+      u += slack * gap_weight[i] / weight_sum + (i > 0 ? kMinGapU : 0.0);
+      u = place(i, zs[i], u, &(*xs)[i]);
+    }
+    return u;
+  };
+  std::vector<double> xs(n), zs = z;
+  bool fits = false;
+  for (int step = 0; step <= 10 && !fits; ++step) {
+    for (int i = 0; i < n; ++i) zs[i] = z[i] + 0.1 * step * std::max(0.0, kFarthestM - z[i]);
+    const double used = pack(zs, 0, &xs);
+    if (used > u_max) continue;
+    fits = true;
+    // Spread the free part of the view over the gaps; shrink it if the slices widen off-centre.
+    double slack = u_max - used;
+    for (int tries = 0; tries < 20 && pack(zs, slack, &xs) > u_max; ++tries) slack *= 0.8;
+    if (pack(zs, slack, &xs) > u_max) pack(zs, 0, &xs);
+  }
+  if (!fits) return false;
+  person_footprints.clear();
+  for (int i = 0; i < n; ++i) {
+    people[i].spec.feet_m[0] = xs[i];
+    people[i].spec.feet_m[2] = zs[i];
+    person_footprints.push_back(reach[i].Bounds(xs[i], zs[i]));
+  }
+  return true;
 }
 
 void SynthSequence::Impl::DrawHeldObjects(SynthRng& rng) {
@@ -787,6 +1027,13 @@ SynthSequence::SynthSequence(const SynthParams& params, const RgbdCalibration& c
   impl->seed = seed;
   SynthRng rng = SynthRng::Derive(seed, 1);
   impl->BuildPeople(rng);
+  // Held objects have their own random stream, so drawing them before the room changes nothing;
+  // a crowd's layout needs their sizes.
+  if (params.objects == ObjectMode::kHeld) {
+    SynthRng object_rng = SynthRng::Derive(seed, 7);
+    impl->DrawHeldObjects(object_rng);
+  }
+  if (params.people > 2 && params.pose_mode == PoseMode::kPerson) impl->LayoutPeople(rng);
   double farthest = 0;
   for (const PersonTrack& p : impl->people) farthest = std::max(farthest, p.spec.feet_m[2]);
   SynthRng room_rng = SynthRng::Derive(seed, 2);
@@ -796,10 +1043,7 @@ SynthSequence::SynthSequence(const SynthParams& params, const RgbdCalibration& c
     for (HandTrack& h : impl->hands)
       h.wrist_offset_m[1] -= impl->people[h.person_index].spec.feet_m[1];
   }
-  if (params.objects == ObjectMode::kHeld) {
-    SynthRng object_rng = SynthRng::Derive(seed, 7);
-    impl->DrawHeldObjects(object_rng);
-  } else if (params.objects == ObjectMode::kTable) {
+  if (params.objects == ObjectMode::kTable) {
     SynthRng object_rng = SynthRng::Derive(seed, 8);
     impl->PlaceTableObjects(object_rng);
   }
@@ -830,8 +1074,10 @@ int64_t SynthSequence::ColorTimestampUs(int index) const {
          impl_->color_offset_us;
 }
 
-Scene SynthSequence::SceneAt(double time_s) const {
-  const Impl& m = *impl_;
+Scene SynthSequence::SceneAt(double time_s) const { return impl_->BuildScene(time_s, nullptr); }
+
+Scene SynthSequence::Impl::BuildScene(double time_s, std::vector<PersonSpec>* placed) const {
+  const Impl& m = *this;
   const bool moving = m.params.motion == MotionMode::kPath;
   Scene scene = m.room;
   std::vector<PersonSpec> specs;
@@ -880,6 +1126,7 @@ Scene SynthSequence::SceneAt(double time_s) const {
     const HeldObject& held = h.held[Impl::SegmentAt(h, time_s)];
     AddObject(scene, PlaceHeldObject(held, hand.geometry, h.side, obstacles), h.id);
   }
+  if (placed) *placed = std::move(specs);
   return scene;
 }
 
@@ -890,7 +1137,8 @@ SynthFrame SynthSequence::Render(int index) const {
   }
   const int64_t depth_us = DepthTimestampUs(index);
   const int64_t color_us = ColorTimestampUs(index);
-  const Scene scene = SceneAt(static_cast<double>(depth_us) * 1e-6);
+  std::vector<PersonSpec> specs;  // the people as placed at the depth timestamp
+  const Scene scene = impl_->BuildScene(static_cast<double>(depth_us) * 1e-6, &specs);
   const Scene color_scene = SceneAt(static_cast<double>(color_us) * 1e-6);
   const uint64_t noise_seed = SynthRng::Derive(impl_->seed, 6, static_cast<uint64_t>(index)).Bits();
   SynthFrame out =
@@ -901,8 +1149,10 @@ SynthFrame SynthSequence::Render(int index) const {
   out.ground_truth.frame = index;
   out.ground_truth.timestamp_us = depth_us;
   out.ground_truth.color_timestamp_us = color_us;
-  for (const PersonTrack& p : impl_->people)
-    out.ground_truth.people.push_back({p.spec.id, p.skin_tone});
+  for (size_t i = 0; i < specs.size(); ++i) {
+    out.ground_truth.people.push_back(ComputePersonGroundTruth(
+        specs[i], impl_->people[i].skin_tone, out.person_mask, impl_->calibration.depth));
+  }
   return out;
 }
 
