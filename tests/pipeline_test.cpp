@@ -229,6 +229,55 @@ TEST(Pipeline, PeopleKeepStableIdsAndHandsFollowThem) {
   for (const PersonSummary& p : r.people) EXPECT_EQ(p.track_id, 0);
 }
 
+TEST(Pipeline, SkeletonStageGivesJointsAndTiesHandsToPeopleAndArms) {
+  SynthParams params = TwoHandParams(3);
+  params.people = 2;
+  const SynthSequence seq(params, PresetCalibration(CameraPreset::kKinectV2), 5);
+  PipelineConfig config;
+  config.skeleton.enabled = true;
+  Pipeline pipeline{config};
+  const SynthFrame f = seq.Render(2);
+  const FrameResult r = pipeline.Process(f.frame);
+  EXPECT_GT(r.timing_ms.skeleton, 0);
+  ASSERT_EQ(r.people.size(), 2u);
+  for (const PersonSummary& p : r.people) {
+    ASSERT_TRUE(p.skeleton.has_value());
+    // The true person under the estimated head, and the head within 5 cm of its truth.
+    const JointEstimate& head = (*p.skeleton)[BodyJoint::kHead];
+    ASSERT_TRUE(head.found());
+    const int truth_id = f.person_mask.at<uchar>(cv::Point(cvRound(head.px.x), cvRound(head.px.y)));
+    ASSERT_GT(truth_id, 0);
+    const PersonGroundTruth& t = f.ground_truth.people[size_t(truth_id - 1)];
+    EXPECT_LT(cv::norm(cv::Vec3d(head.m.x, head.m.y, head.m.z) - t.joints[size_t(BodyJoint::kHead)].position_m), 0.05);
+    EXPECT_NEAR(p.position_m.z, (*p.skeleton)[BodyJoint::kTorso].m.z, 1e-9) << "people are tracked at the torso";
+  }
+  int tied = 0;
+  for (const HandResult& h : r.hands) {
+    ASSERT_TRUE(h.arm.has_value());
+    EXPECT_EQ(h.arm->hand_id, h.hand.id);
+    if (h.arm->person_id > 0) {
+      ++tied;
+      EXPECT_EQ(h.hand.person_id, h.arm->person_id);
+    }
+  }
+  EXPECT_GE(tied, 3);
+  const Json j = Json::parse(FrameResultToJson(r));
+  for (const Json& p : j["people"]) {
+    ASSERT_TRUE(p.contains("joints"));
+    EXPECT_EQ(p["joints"].size(), size_t(kBodyJointCount));
+    for (const char* key : {"px", "m", "confidence"}) EXPECT_TRUE(p["joints"]["left_shoulder"].contains(key)) << key;
+  }
+  for (const Json& h : j["hands"]) {
+    EXPECT_TRUE(h["side"] == "left" || h["side"] == "right");
+    EXPECT_TRUE(h.contains("arm_dir"));
+  }
+  EXPECT_TRUE(j["timing_ms"].contains("skeleton"));
+  // Off by default: no joints in the JSON.
+  Pipeline plain{PipelineConfig{}};
+  const Json k = Json::parse(FrameResultToJson(plain.Process(f.frame)));
+  for (const Json& p : k["people"]) EXPECT_FALSE(p.contains("joints"));
+}
+
 TEST(Pipeline, AnalyzeIsDeterministicAndStageSwitchesWork) {
   const SynthSequence seq(TwoHandParams(2), PresetCalibration(CameraPreset::kKinectV2), 9);
   const SynthFrame f = seq.Render(1);
@@ -582,6 +631,31 @@ TEST_F(RunCli, EvalTrackingScoresIds) {
   EXPECT_EQ(j["dropped_frames"], 3);
   EXPECT_GT(j["matched"].get<int>(), 0);
   EXPECT_EQ(j["id_switches"], 0);
+}
+
+TEST_F(RunCli, EvalSkeletonScoresARecordingAndRenderedCrowds) {
+  // A recording written by `synth` (its person and hand masks are the truth).
+  const auto json_path = *dir_ / "skeleton.json";
+  auto r = test::RunCli("-q eval skeleton " + Scene() + " --json " + test::ShellQuote(json_path));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("people found"));
+  EXPECT_THAT(r.out, HasSubstr("left_elbow"));
+  Json j = Json::parse(ReadAll(json_path));
+  EXPECT_EQ(j["frames_evaluated"], 12);
+  EXPECT_EQ(j["people_truth"], 12);
+  EXPECT_GE(j["people_found"].get<int>(), 11);
+  EXPECT_LT(j["joints"]["head"]["median_m"].get<double>(), 0.05);
+  EXPECT_GE(j["hands"]["right_person_rate"].get<double>(), 0.9);
+  // Rendered frames with three people.
+  r = test::RunCli("-q eval skeleton --frames 2 --people 3 --seed 2 --json " + test::ShellQuote(json_path));
+  ASSERT_EQ(r.code, 0) << r.out;
+  j = Json::parse(ReadAll(json_path));
+  EXPECT_EQ(j["people_truth"], 6);
+  EXPECT_EQ(j["people_found_by_count"]["3"]["truth"], 6);
+  // Usage errors.
+  EXPECT_EQ(test::RunCli("-q eval skeleton --frames 2 --people 7").code, 2);
+  EXPECT_EQ(test::RunCli("-q eval skeleton").code, 2);
+  EXPECT_EQ(test::RunCli("-q eval skeleton --frames 2 --upper-body sideways").code, 2);
 }
 
 // ---- Bags and the live Kinect path (fakenect), end to end through the unchanged CLI -----------------

@@ -358,7 +358,7 @@ TEST(SynthPeople, ThreeToSixPeopleStayApartInViewAndClearOfTheRoom) {
           }
           EXPECT_GT(p.mask_area_px, 400);
           EXPECT_GE(p.feet_m[2], params.person_min_depth_m);
-          EXPECT_LE(p.feet_m[2], 4.0 + 1e-9);
+          EXPECT_LE(p.feet_m[2], 4.5 + 1e-9);
           depths.push_back(p.feet_m[2]);
         }
         for (const HandGroundTruth& h : f.ground_truth.hands) {

@@ -124,7 +124,7 @@ struct SynthParams {
   /// layout") each get their own horizontal slice of the depth camera's view, left to right, at a
   /// depth drawn in [person_min_depth_m, person_max_depth_m] (raised so that their heads and
   /// raised hands fit in the image); when the slices do not fit, people are pushed back towards
-  /// 4.0 m. Nobody can then touch or hide anyone else's head, torso, shoulders or raised hands
+  /// 4.5 m (beyond person_max_depth_m when needed). Nobody can then touch or hide anyone else's head, torso, shoulders or raised hands
   /// (kPerson only; held objects may reach into a neighbour's slice when they do not fit).
   int people = 1;
   DepthNoiseParams noise = Kinect2Noise();  ///< noise.enabled = false gives exact depth.

@@ -742,7 +742,7 @@ void SynthSequence::Impl::BuildPeople(SynthRng& rng) {
       const double toward_left =
           h.side == HandSide::kLeft ? 1.0 : -1.0;  // the person's left is camera +x
       if (params.pose_mode == PoseMode::kPerson) {
-        const double lateral = crowd ? rng.Uniform(0.0, 0.1) : rng.Uniform(0.15, 0.3);
+        const double lateral = crowd ? rng.Uniform(0.06, 0.15) : rng.Uniform(0.15, 0.3);
         h.wrist_offset_m = {spec.size_scale * toward_left * lateral,
                             -spec.size_scale * rng.Uniform(1.15, 1.5), -rng.Uniform(0.2, 0.4)};
         h.roll_rad = rng.Uniform(-params.in_plane_range_deg, params.in_plane_range_deg) * kDeg;
@@ -803,7 +803,7 @@ void SynthSequence::Impl::LayoutPeople(SynthRng& rng) {
     if (!LayoutPeople(rng, /*with_objects=*/false)) {
       throw InvalidArgument("SynthSequence: " + std::to_string(people.size()) +
                             " people do not fit side by side in the depth camera's view even at " +
-                            "4.0 m; use fewer people or a wider camera");
+                            "4.5 m; use fewer people or a wider camera");
     }
   }
 }
@@ -846,12 +846,12 @@ bool SynthSequence::Impl::LayoutPeople(SynthRng& rng, bool with_objects) {
   // its corners), left to right in id order, so nobody can touch or hide anyone else. Depths are
   // drawn in the params' range, raised where the highest joint would leave the top of the image
   // (the camera height is the room's, drawn from its own stream); when the slices do not fit, all
-  // are pushed back towards 4.0 m in tenths.
+  // are pushed back towards 4.5 m (the Kinect v2 range) in tenths.
   const CameraIntrinsics& k = calibration.depth;
   SynthRng room_rng = SynthRng::Derive(seed, 2);
   const double camera_height = room_rng.Uniform(0.9, 1.4);  // BuildRoom's first draw
   constexpr double kMarginPx = 3;
-  constexpr double kFarthestM = 4.0;
+  constexpr double kFarthestM = 4.5;
   constexpr double kMinGapU = 0.005;  // between two slices
   const double u_min = (kMarginPx - k.cx) / k.fx;
   const double u_max = (k.width - 1 - kMarginPx - k.cx) / k.fx;
