@@ -2,6 +2,9 @@
 
 #include "internal/check.h"
 
+#include <cmath>
+#include <sstream>
+
 namespace rgbdhand {
 
 void ThrowIfInvalid(const std::vector<std::string>& problems, const std::string& where) {
@@ -17,6 +20,22 @@ void ThrowIfInvalid(const std::vector<std::string>& problems, const std::string&
 namespace internal {
 
 std::string TypeName(int type) { return cv::typeToString(type); }
+
+void Range(std::vector<std::string>& out, const std::string& name, double v, double lo, double hi) {
+  if (!(v >= lo && v <= hi)) {
+    std::ostringstream ss;
+    ss << name << " must be in [" << lo << ", " << hi << "] (got " << v << ")";
+    out.push_back(ss.str());
+  }
+}
+
+void Positive(std::vector<std::string>& out, const std::string& name, double v) {
+  if (!(v > 0) || !std::isfinite(v)) {
+    std::ostringstream ss;
+    ss << name << " must be > 0 (got " << v << ")";
+    out.push_back(ss.str());
+  }
+}
 
 std::string SizeString(cv::Size size) {
   return std::to_string(size.width) + "x" + std::to_string(size.height);

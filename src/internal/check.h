@@ -4,6 +4,7 @@
 // same shape: "Function: argument must be X (got Y)".
 
 #include <string>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
@@ -18,6 +19,11 @@ void RequireType(const cv::Mat& mat, int type, const char* function, const char*
 /// Throws InvalidArgument unless `mat` has exactly `size`.
 void RequireSize(const cv::Mat& mat, cv::Size size, const char* function, const char* argument,
                  const char* expected_from);
+
+/// Params validation: appends "name must be in [lo, hi] (got v)" when v is outside (or NaN).
+void Range(std::vector<std::string>& out, const std::string& name, double v, double lo, double hi);
+/// Appends "name must be > 0 (got v)" unless v is positive and finite.
+void Positive(std::vector<std::string>& out, const std::string& name, double v);
 
 /// "640x480"
 std::string SizeString(cv::Size size);

@@ -24,21 +24,8 @@ constexpr MethodName kMethods[] = {
     {SegmentMethod::kSphereGrow, "sphere-grow"},
 };
 
-// Appends "name must be in [lo, hi] (got v)" when v is outside (or NaN).
-void Range(std::vector<std::string>& out, const std::string& name, double v, double lo, double hi) {
-  if (!(v >= lo && v <= hi)) {
-    std::ostringstream ss;
-    ss << name << " must be in [" << lo << ", " << hi << "] (got " << v << ")";
-    out.push_back(ss.str());
-  }
-}
-void Positive(std::vector<std::string>& out, const std::string& name, double v) {
-  if (!(v > 0) || !std::isfinite(v)) {
-    std::ostringstream ss;
-    ss << name << " must be > 0 (got " << v << ")";
-    out.push_back(ss.str());
-  }
-}
+using internal::Positive;
+using internal::Range;
 void Append(std::vector<std::string>& out, const std::string& prefix, const std::vector<std::string>& more) {
   for (const auto& m : more) out.push_back(prefix + m);
 }

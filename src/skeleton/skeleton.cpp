@@ -21,20 +21,8 @@
 namespace rgbdhand {
 namespace {
 
-void Range(std::vector<std::string>& out, const std::string& name, double v, double lo, double hi) {
-  if (!(v >= lo && v <= hi)) {
-    std::ostringstream ss;
-    ss << name << " must be in [" << lo << ", " << hi << "] (got " << v << ")";
-    out.push_back(ss.str());
-  }
-}
-void Positive(std::vector<std::string>& out, const std::string& name, double v) {
-  if (!(v > 0) || !std::isfinite(v)) {
-    std::ostringstream ss;
-    ss << name << " must be > 0 (got " << v << ")";
-    out.push_back(ss.str());
-  }
-}
+using internal::Positive;
+using internal::Range;
 
 constexpr size_t J(BodyJoint j) { return static_cast<size_t>(j); }
 
