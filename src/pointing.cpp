@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include <opencv2/imgproc.hpp>
 
@@ -106,6 +107,9 @@ std::vector<std::string> PointingParams::Validate() const {
   if (!(max_tip_depth_jump_m > 0)) {
     e.push_back("max_tip_depth_jump_m must be > 0 (got " + std::to_string(max_tip_depth_jump_m) + ")");
   }
+  if (!(image_constrained_min_deg >= 0 && image_constrained_min_deg <= 90)) {
+    e.push_back("image_constrained_min_deg must be in [0, 90] (got " + std::to_string(image_constrained_min_deg) + ")");
+  }
   return e;
 }
 
@@ -160,6 +164,57 @@ PointingEstimate ByAxis(const std::vector<cv::Point3d>& points, const PointingPa
   e.origin_m = ToPoint(c + 2 * s * e.direction);
   e.points_used = static_cast<int>(points.size());
   return Finish(e, k);
+}
+
+/// The direction of a finger from its 3D points, with the image line fitted in pixels and the depth
+/// along it by the Theil-Sen slope (the median of pairwise slopes: robust to a third of outliers,
+/// such as mixed pixels). Oriented so that its image is along `towards_tip_px` (the palm-to-tip
+/// image direction); nullopt for fewer than 4 points or a degenerate fit.
+std::optional<cv::Vec3d> ImageConstrainedDirection(const std::vector<cv::Point3f>& finger, const CameraIntrinsics& k,
+                                                   const cv::Point2d& towards_tip_px) {
+  if (finger.size() < 4) return std::nullopt;
+  std::vector<cv::Point2f> px;
+  px.reserve(finger.size());
+  for (const cv::Point3f& p : finger) {
+    if (!(p.z > 0)) return std::nullopt;
+    px.emplace_back(static_cast<float>(k.fx * p.x / p.z + k.cx), static_cast<float>(k.fy * p.y / p.z + k.cy));
+  }
+  cv::Vec4f l2;
+  cv::fitLine(px, l2, cv::DIST_HUBER, 0, 0.01, 0.01);
+  cv::Point2d a(l2[0], l2[1]);
+  if (a.dot(towards_tip_px) < 0) a = -a;
+  const cv::Point2d p0(l2[2], l2[3]);
+  std::vector<double> s(finger.size());
+  double s_min = 1e300, s_max = -1e300;
+  for (size_t i = 0; i < finger.size(); ++i) {
+    s[i] = (cv::Point2d(px[i]) - p0).dot(a);
+    s_min = std::min(s_min, s[i]);
+    s_max = std::max(s_max, s[i]);
+  }
+  if (s_max - s_min < 2) return std::nullopt;  // under 2 px long: no image direction
+  std::vector<double> slopes;
+  slopes.reserve(finger.size() * (finger.size() - 1) / 2);
+  for (size_t i = 0; i < finger.size(); ++i) {
+    for (size_t j = i + 1; j < finger.size(); ++j) {
+      const double ds = s[j] - s[i];
+      if (std::abs(ds) >= 0.5) slopes.push_back((finger[j].z - finger[i].z) / ds);
+    }
+  }
+  if (slopes.empty()) return std::nullopt;
+  const auto mid = slopes.begin() + static_cast<std::ptrdiff_t>(slopes.size() / 2);
+  std::nth_element(slopes.begin(), mid, slopes.end());
+  const double g = *mid;
+  std::vector<double> z0(finger.size());
+  for (size_t i = 0; i < finger.size(); ++i) z0[i] = finger[i].z - g * s[i];
+  const auto zmid = z0.begin() + static_cast<std::ptrdiff_t>(z0.size() / 2);
+  std::nth_element(z0.begin(), zmid, z0.end());
+  auto At = [&](double t) {
+    const cv::Point2d q = p0 + a * t;
+    return ToVec(BackProject(k, q.x, q.y, *zmid + g * t));
+  };
+  const cv::Vec3d d = At(s_max) - At(s_min);
+  if (!(cv::norm(d) > 0)) return std::nullopt;
+  return Unit(d);
 }
 
 PointingEstimate ByFingerLine(const HandObservation& hand, const cv::Mat& depth, double unit, const CameraIntrinsics& k,
@@ -247,7 +302,28 @@ PointingEstimate ByFingerLine(const HandObservation& hand, const cv::Mat& depth,
     if (dp.dot(dp) > length2) continue;
     finger.emplace_back(static_cast<float>(hp.m[0]), static_cast<float>(hp.m[1]), static_cast<float>(hp.m[2]));
   }
-  if (static_cast<int>(finger.size()) < params.min_finger_points) return e;
+  // A finger's pixel count falls with the square of its distance: the minimum is for 1 m and less.
+  const int min_points =
+      std::max(4, static_cast<int>(std::lround(params.min_finger_points / std::max(1.0, tip_z * tip_z))));
+  if (static_cast<int>(finger.size()) < min_points) {
+    // Too few finger pixels with depth (a far hand: a finger is two pixels wide at 2.5 m and the
+    // sensor loses most of them): the ray runs from the tip along the hand's image axis towards it,
+    // with the depth slope of the hand's points near that axis.
+    std::vector<cv::Point3f> near_axis;
+    for (const HandPoint& hp : hand_points) {
+      const cv::Point2d q = hp.px - palm;
+      if (q.dot(axis2) < 0 || std::abs(q.x * axis2.y - q.y * axis2.x) > r) continue;
+      if (hp.m[2] - tip_z > params.max_tip_depth_jump_m + params.finger_length_m) continue;
+      near_axis.emplace_back(static_cast<float>(hp.m[0]), static_cast<float>(hp.m[1]), static_cast<float>(hp.m[2]));
+    }
+    if (static_cast<int>(near_axis.size()) < 2 * min_points) return e;
+    const auto d = ImageConstrainedDirection(near_axis, k, axis2);
+    if (!d) return e;
+    e.direction = *d;
+    e.origin_m = tip_3d;
+    e.points_used = static_cast<int>(near_axis.size());
+    return Finish(e, k);
+  }
   cv::Vec6f line;
   cv::fitLine(finger, line, cv::DIST_HUBER, 0, 0.01, 0.01);
   cv::Vec3d dir = Unit(cv::Vec3d(line[0], line[1], line[2]));
@@ -278,7 +354,7 @@ PointingEstimate ByFingerLine(const HandObservation& hand, const cv::Mat& depth,
         again.emplace_back(static_cast<float>(p[0]), static_cast<float>(p[1]), static_cast<float>(p[2]));
       }
     }
-    if (static_cast<int>(again.size()) >= params.min_finger_points) {
+    if (static_cast<int>(again.size()) >= min_points) {
       cv::fitLine(again, line, cv::DIST_HUBER, 0, 0.01, 0.01);
       const cv::Vec3d refined = Unit(cv::Vec3d(line[0], line[1], line[2]));
       dir = refined.dot(dir) < 0 ? -refined : refined;
@@ -289,8 +365,17 @@ PointingEstimate ByFingerLine(const HandObservation& hand, const cv::Mat& depth,
   // The origin: the farthest finger point along the line, projected on it.
   double t_max = -1e300;
   for (const cv::Point3f& p : finger) t_max = std::max(t_max, (cv::Vec3d(p.x, p.y, p.z) - on_line).dot(dir));
-  e.direction = dir;
   e.origin_m = ToPoint(on_line + t_max * dir);
+  // Depth is the noisy coordinate (and mixed pixels between a finger and the body behind it lie along
+  // the viewing ray), the image position is not: the direction is taken again from the finger's
+  // line in the image and a robust (Theil-Sen) depth slope along it.
+  // The two agree within a few degrees on clean depth, where the 3D fit is the better of them; a
+  // larger disagreement is the 3D fit pulled by outliers.
+  if (params.image_constrained) {
+    const auto d2 = ImageConstrainedDirection(finger, k, axis2);
+    if (d2 && AngleBetweenDeg(*d2, dir) > params.image_constrained_min_deg) dir = *d2;
+  }
+  e.direction = dir;
   e.points_used = static_cast<int>(finger.size());
   return Finish(e, k);
 }

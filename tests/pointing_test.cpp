@@ -10,6 +10,7 @@
 #include "rgbdhand/error.h"
 #include "rgbdhand/hand_shape.h"
 #include "rgbdhand/pointing.h"
+#include "rgbdhand/segmentation.h"
 #include "rgbdhand/synth.h"
 #include <nlohmann/json.hpp>
 
@@ -270,6 +271,41 @@ TEST(Pointing, EvalPointingCommandReportsEveryMethod) {
   const test::CliResult bad = test::RunCli("-q eval pointing " + rec + " --method laser");
   EXPECT_EQ(bad.code, 2) << bad.out;
   EXPECT_THAT(bad.out, HasSubstr("unknown pointing method 'laser'"));
+}
+
+// Far pointing hands (2.5 to 2.8 m, Kinect v2 noise on; these are frames of
+// `rgbdhand synth --frames 300 --gestures point --seed 14`) through the default segmenter. In each
+// of them the index finger reaches over the body, 13 cm in front of it, two pixels wide, with mixed
+// pixels between the finger and the body. Before issue 7's fixes every one of these rays pointed
+// back up the forearm: the segmenter took the finger's mixed pixels, which continue onto the body
+// behind, for the forearm and cut the finger off as the wrist, or the 3D line fit ran along the
+// viewing ray through the mixed pixels.
+TEST(Pointing, Regression_7_FarFingerOverTheBodyKeepsItsEnd) {
+  SynthParams params;
+  params.frames = 300;
+  params.gestures = {Gesture::kPoint};
+  const SynthSequence seq(params, PresetCalibration(CameraPreset::kKinectV2), 14);
+  const HandSegmenter segmenter;
+  int checked = 0;
+  for (const int i : {14, 15, 43, 44, 45, 79, 119, 122, 136}) {
+    const SynthFrame f = seq.Render(i);
+    const SegmentationResult seg = segmenter.Segment(f.frame);
+    for (const HandGroundTruth& h : f.ground_truth.hands) {
+      if (!h.pointing_ray || h.in_transition) continue;
+      const cv::Point3d truth_palm(h.palm_center_m[0], h.palm_center_m[1], h.palm_center_m[2]);
+      ASSERT_GT(truth_palm.z, 2.4) << "frame " << i;
+      const HandObservation* hand = nullptr;
+      for (const HandObservation& s : seg.hands) {
+        if (s.metric && cv::norm(s.palm_center_m - truth_palm) < 0.06) hand = &s;
+      }
+      ASSERT_NE(hand, nullptr) << "frame " << i;
+      const PointingEstimate e = EstimatePointing(*hand, f.frame.depth, f.frame.depth_unit_m, f.frame.calibration.depth);
+      ASSERT_TRUE(e.found) << "frame " << i;
+      EXPECT_LT(AngleBetweenDeg(e.direction, h.pointing_ray->direction), 30.0) << "frame " << i;
+      ++checked;
+    }
+  }
+  EXPECT_EQ(checked, 9);
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 // recording, through the segmenter (issue 5).
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -23,12 +24,22 @@ struct EvalPointingOptions {
   InputOptions in;
   std::string method = "all";
   bool json = false;
+  double verbose_deg = -1;  ///< < 0: off; else list every ray with a larger error.
   double match_m = 0.06;
   int every = 1;
 };
 
+/// Distance bins (the true fingertip's depth, m) of the per-distance table.
+constexpr std::array<double, 6> kBinEdgesM = {0, 1.5, 2.0, 2.5, 3.0, 1e9};
+
+struct DistanceBin {
+  int rays = 0, end_correct = 0;
+  std::vector<double> angle_deg;
+};
+
 struct MethodStats {
   PointingMethod method;
+  std::array<DistanceBin, kBinEdgesM.size() - 1> bins{};
   int rays = 0;       ///< Ground-truth rays of segmented hands.
   int found = 0;      ///< Rays the method gave.
   int end_correct = 0;  ///< Within 90 degrees of the truth (the fingertip end, not the wrist end).
@@ -105,8 +116,11 @@ void RunEvalPointing(const EvalPointingOptions& o, const GlobalOptions& g) {
       }
       if (!hand) continue;
       ++segmented;
+      size_t bin = 0;
+      while (bin + 2 < kBinEdgesM.size() && h.pointing_ray->origin_m[2] >= kBinEdgesM[bin + 1]) ++bin;
       for (MethodStats& st : stats) {
         ++st.rays;
+        ++st.bins[bin].rays;
         const auto t1 = std::chrono::steady_clock::now();
         const PointingEstimate e =
             EstimatePointing(*hand, frame.depth, frame.depth_unit_m, frame.calibration.depth, {.method = st.method});
@@ -115,7 +129,15 @@ void RunEvalPointing(const EvalPointingOptions& o, const GlobalOptions& g) {
         ++st.found;
         const double angle = AngleBetweenDeg(e.direction, h.pointing_ray->direction);
         st.angle_deg.push_back(angle);
+        st.bins[bin].angle_deg.push_back(angle);
         if (angle < 90) ++st.end_correct;
+        if (angle < 90) ++st.bins[bin].end_correct;
+        if (o.verbose_deg >= 0 && angle > o.verbose_deg) {
+          const auto& tip = h.fingertips[size_t(Finger::kIndex)].pixel;
+          std::fprintf(stderr, "frame %d hand %d %-9s %6.1f deg  tip estimated (%.0f, %.0f) true (%.0f, %.0f)  palm (%.0f, %.0f)%s\n",
+                       i, h.id, ToString(st.method).c_str(), angle, e.tip_px.x, e.tip_px.y, tip.col, tip.row,
+                       h.palm_center_px.col, h.palm_center_px.row, angle >= 90 ? "  wrong end" : "");
+        }
         for (const double d : {1.0, 2.0}) {
           const auto hit = HitOnTruthPlane(e, *h.pointing_ray, d);
           const cv::Point3d true_hit = cv::Point3d(h.pointing_ray->origin_m) +
@@ -143,6 +165,16 @@ void RunEvalPointing(const EvalPointingOptions& o, const GlobalOptions& g) {
       m["median_hit_error_1m_m"] = Percentile(st.hit1_m, 0.5);
       m["median_hit_error_2m_m"] = Percentile(st.hit2_m, 0.5);
       m["ms_per_hand"] = st.rays ? st.total_ms / st.rays : 0.0;
+      for (size_t b = 0; b < st.bins.size(); ++b) {
+        const DistanceBin& bin = st.bins[b];
+        if (!bin.rays) continue;
+        m["by_distance"].push_back({{"from_m", kBinEdgesM[b]},
+                                    {"to_m", b + 2 < kBinEdgesM.size() ? nlohmann::json(kBinEdgesM[b + 1]) : nlohmann::json()},
+                                    {"rays", bin.rays},
+                                    {"end_correct", double(bin.end_correct) / bin.rays},
+                                    {"median_angle_deg", Percentile(bin.angle_deg, 0.5)},
+                                    {"p90_angle_deg", Percentile(bin.angle_deg, 0.9)}});
+      }
       j["methods"].push_back(m);
     }
     std::cout << j.dump(2) << "\n";
@@ -161,6 +193,33 @@ void RunEvalPointing(const EvalPointingOptions& o, const GlobalOptions& g) {
   }
   std::printf("end-ok counts rays the method did not give as wrong; hit errors are medians, over the rays\n"
               "that meet it, on a plane perpendicular to the true ray at 1 m and 2 m from its origin.\n");
+  std::printf("\nby the fingertip's distance from the camera (end-ok, median / p90 degrees):\n%-10s", "method");
+  for (size_t b = 0; b + 1 < kBinEdgesM.size(); ++b) {
+    char label[32];
+    if (b + 2 < kBinEdgesM.size()) {
+      std::snprintf(label, sizeof label, "%.1f-%.1f m", kBinEdgesM[b], kBinEdgesM[b + 1]);
+    } else {
+      std::snprintf(label, sizeof label, ">= %.1f m", kBinEdgesM[b]);
+    }
+    std::printf(" %22s", label);
+  }
+  std::printf("\n%-10s", "rays");
+  for (const DistanceBin& bin : stats.front().bins) std::printf(" %22d", bin.rays);
+  std::printf("\n");
+  for (const MethodStats& st : stats) {
+    std::printf("%-10s", ToString(st.method).c_str());
+    for (const DistanceBin& bin : st.bins) {
+      if (!bin.rays) {
+        std::printf(" %22s", "-");
+        continue;
+      }
+      char cell[64];
+      std::snprintf(cell, sizeof cell, "%.1f%% %.1f / %.1f", 100.0 * bin.end_correct / bin.rays,
+                    Percentile(bin.angle_deg, 0.5), Percentile(bin.angle_deg, 0.9));
+      std::printf(" %22s", cell);
+    }
+    std::printf("\n");
+  }
 }
 
 }  // namespace
@@ -175,6 +234,9 @@ void AddPointingCommands(CLI::App& app, const GlobalOptions& g) {
       ->capture_default_str();
   cmd->add_option("--every", o->every, "Evaluate one frame in N")->capture_default_str();
   cmd->add_flag("--json", o->json, "Print one JSON object instead of the table");
+  cmd->add_option("--verbose", o->verbose_deg,
+                  "List on stderr every ray whose angular error exceeds this many degrees (frame, hand, tip pixels)")
+      ->check(CLI::Range(0.0, 180.0));
   cmd->footer(
       "Each frame is segmented with the default segmenter (rgbdhand segment); every true pointing ray\n"
       "(index fingertip and the direction of its last phalanx, from groundtruth.jsonl) on a segmented\n"

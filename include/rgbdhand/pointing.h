@@ -46,12 +46,19 @@ struct PointingParams {
                                              ///< from the palm centre (the palm is not the finger); 0..5.
   double finger_halfwidth_palm_radii = 0.45; ///< kFingerLine: and within this of the tip-to-palm
                                              ///< line in the image (the neighbouring fingers are not); > 0.
-  int min_finger_points = 8;             ///< kFingerLine: fewer finger points = no ray; >= 3.
+  int min_finger_points = 8;             ///< kFingerLine: fewer finger points = no ray, at 1 m or
+                                         ///< nearer; farther, scaled by (1 m / z)^2, at least 3; >= 3.
   double finger_radius_m = 0.012;        ///< kFingerLine refit: points within this of the first line; (0, 0.05].
   double finger_fit_length_m = 0.05;     ///< kFingerLine refit: and within this of the tip along it
                                          ///< (the outer phalanges, whose direction the ray takes); (0, 0.2].
   double max_tip_depth_jump_m = 0.05;    ///< A point more than this behind the tip's neighbourhood
                                          ///< median is background, not finger; > 0.
+  /// kFingerLine: the final direction from the finger's image line and a robust depth slope along
+  /// it (false: the 3D Huber line fit's own direction).
+  bool image_constrained = true;
+  /// kFingerLine: the image-constrained direction replaces the 3D fit's only when they differ by
+  /// more than this (on clean depth the 3D fit is the more exact); degrees, 0..90.
+  double image_constrained_min_deg = 6;
 
   std::vector<std::string> Validate() const;
 };

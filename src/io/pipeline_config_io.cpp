@@ -275,6 +275,8 @@ void Visit(V& v, PointingParams& p) {
   v.Field("finger_radius_m", p.finger_radius_m);
   v.Field("finger_fit_length_m", p.finger_fit_length_m);
   v.Field("max_tip_depth_jump_m", p.max_tip_depth_jump_m);
+  v.Field("image_constrained", p.image_constrained);
+  v.Field("image_constrained_min_deg", p.image_constrained_min_deg);
 }
 template <class V>
 void Visit(V& v, TrackerParams& p);  // tracking params: below, next to the tracker's own fields

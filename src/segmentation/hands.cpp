@@ -247,10 +247,8 @@ class Segmentation {
         break;
       }
     }
-    // Arm hint: where the region leaves the ROI (the forearm continues beyond it): the centroid of
-    // region pixels on the ROI border, or for the sphere methods in the outer shell of the sphere.
-    double sx = 0, sy = 0;
-    int n = 0;
+    // Arm hint: where the region leaves the ROI (the forearm continues beyond it): region pixels on
+    // the ROI border, or for the sphere methods in the outer shell of the sphere.
     std::array<int, 16> sectors{};
     const bool shell = (p.method == SegmentMethod::kSphere || p.method == SegmentMethod::kSphereGrow) && s_.metric;
     const double shell2 = std::pow(0.85 * p.sphere.radius_m, 2);
@@ -263,51 +261,94 @@ class Segmentation {
                    dz = z - c.point_m.z;
       return dx * dx + dy * dy + dz * dz >= shell2;
     };
-    double exit_dmin = 1e18, exit_dmax = -1;
+    // The forearm goes on beyond the region, fingers end: exit pixels from which the person's
+    // surface continues outwards (away from the candidate) without a depth step, over a few
+    // centimetres. A finger ends in the background or drops onto the body behind it by a step
+    // far larger than any step along an arm.
+    const double step_tol = s_.Units(0.025, 3);
+    const cv::Rect full(0, 0, depth_.cols, depth_.rows);
+    struct Exit {
+      cv::Point px;
+      int sector;
+      bool continues;
+    };
+    std::vector<Exit> exits;
     for (int r = 0; r < reg.mask.rows; ++r) {
       const uint8_t* m = reg.mask.ptr<uint8_t>(r);
       const int row = r + reg.roi.y;
       const uint16_t* d = depth_.ptr<uint16_t>(row) + reg.roi.x;
       for (int col = 0; col < reg.mask.cols; ++col) {
         if (!m[col] || !IsExit(r, col)) continue;
-        sx += col + reg.roi.x;
-        sy += row;
-        ++n;
-        exit_dmin = std::min(exit_dmin, double(d[col]));
-        exit_dmax = std::max(exit_dmax, double(d[col]));
-        const double a = std::atan2(row - c.px.y, col + reg.roi.x - c.px.x);
-        sectors[size_t(std::clamp(int((a + CV_PI) / (2 * CV_PI) * 16), 0, 15))] += 1;
+        const cv::Point pi(col + reg.roi.x, row);
+        const double a = std::atan2(row - c.px.y, pi.x - c.px.x);
+        const int sector = std::clamp(int((a + CV_PI) / (2 * CV_PI) * 16), 0, 15);
+        sectors[size_t(sector)] += 1;
+        exits.push_back({pi, sector, d[col] && ContinuesOutwards(pi, c.px, d[col], pid, step_tol, full)});
       }
     }
-    if (n > 0) reg.arm_hint = cv::Point2d(sx / n, sy / n);
-    if (n > 0) {
-      // The forearm goes on beyond the region, fingers end: exit pixels whose person continues
-      // further out along the ray from the candidate (probe at 1.6 times the distance, similar depth).
-      const double tol = s_.Units(0.10, 12);
-      const cv::Rect full(0, 0, depth_.cols, depth_.rows);
+    // The arm hint is the centre of the exits in the densest three neighbouring sectors (a forearm
+    // leaves in one direction; a mean over all exits would land between it and the fingers' mixed
+    // pixels), of the continuing exits when there are enough (a pixel or two is edge noise).
+    const int n = static_cast<int>(exits.size());
+    int hn = 0;
+    for (const Exit& e : exits) hn += e.continues ? 1 : 0;
+    const bool only_continuing = hn >= std::max(3, n / 12);
+    std::array<int, 16> counts{};
+    for (const Exit& e : exits) {
+      if (e.continues || !only_continuing) counts[size_t(e.sector)] += 1;
+    }
+    int best_sector = -1, best_count = 0;
+    for (int k = 0; k < 16; ++k) {
+      const int w = counts[size_t((k + 15) % 16)] + counts[size_t(k)] + counts[size_t((k + 1) % 16)];
+      if (w > best_count) {
+        best_count = w;
+        best_sector = k;
+      }
+    }
+    if (best_sector >= 0) {
       double hx = 0, hy = 0;
-      int hn = 0;
-      for (int r = 0; r < reg.mask.rows; ++r) {
-        const uint8_t* m = reg.mask.ptr<uint8_t>(r);
-        const uint16_t* d = depth_.ptr<uint16_t>(r + reg.roi.y) + reg.roi.x;
-        for (int col = 0; col < reg.mask.cols; ++col) {
-          if (!m[col] || !IsExit(r, col)) continue;
-          const cv::Point pi(col + reg.roi.x, r + reg.roi.y);
-          const cv::Point q(int(std::lround(c.px.x + 1.6 * (pi.x - c.px.x))), int(std::lround(c.px.y + 1.6 * (pi.y - c.px.y))));
-          if (!full.contains(q) || labels_.at<uint8_t>(q) != pid) continue;
-          const uint16_t dq = depth_.at<uint16_t>(q);
-          if (!dq || std::abs(double(dq) - d[col]) > tol) continue;
-          hx += pi.x;
-          hy += pi.y;
-          ++hn;
+      int used = 0;
+      for (const Exit& e : exits) {
+        const int dk = (e.sector - best_sector + 16) % 16;
+        if ((e.continues || !only_continuing) && (dk <= 1 || dk == 15)) {
+          hx += e.px.x;
+          hy += e.px.y;
+          ++used;
         }
       }
-      if (hn > 0) reg.arm_hint = cv::Point2d(hx / hn, hy / hn);
+      reg.arm_hint = cv::Point2d(hx / used, hy / used);
     }
-    (void)exit_dmin;
-    (void)exit_dmax;
     for (int k : sectors) reg.exit_sectors += k >= 2 ? 1 : 0;
     return reg;
+  }
+
+  // Walks from `from` directly away from `centre` for 5 cm (metric; 12 % of the image height for
+  // relative depth) through the person's valid pixels: true when every step between consecutive
+  // valid samples stays under `step_tol` depth units and the walk is not broken by more than two
+  // invalid pixels in a row.
+  bool ContinuesOutwards(cv::Point from, cv::Point centre, uint16_t d_from, uint8_t pid, double step_tol,
+                         const cv::Rect& full) const {
+    const cv::Point2d dir(from.x - centre.x, from.y - centre.y);
+    const double len = std::hypot(dir.x, dir.y);
+    if (len < 1) return false;
+    const int steps = std::clamp(int(std::lround(s_.Pixels(0.05, 0.12, d_from))), 3, 60);
+    double prev = d_from;
+    int gap = 0, valid = 0;
+    for (int k = 1; k <= steps; ++k) {
+      const cv::Point q(int(std::lround(from.x + dir.x / len * k)), int(std::lround(from.y + dir.y / len * k)));
+      if (!full.contains(q)) return false;
+      const uint16_t dq = depth_.at<uint16_t>(q);
+      const uint8_t lq = labels_.at<uint8_t>(q);
+      if (!dq || (lq != pid && lq != 0)) {
+        if (++gap > 2) return false;
+        continue;
+      }
+      if (std::abs(double(dq) - prev) > step_tol * (gap + 1)) return false;
+      prev = dq;
+      gap = 0;
+      ++valid;
+    }
+    return valid * 2 >= steps;
   }
 
   // Depth holes next to the region join it: a ToF camera loses most pixels along an object's
