@@ -80,6 +80,49 @@ INSTANTIATE_TEST_SUITE_P(GestureKinds, GestureClassifierRoundTrip,
                                            GestureClassifierKind::kSvm),
                          [](const ::testing::TestParamInfo<GestureClassifierKind>& kind) { return ToString(kind.param); });
 
+// Issue 6: with align_axis the svm's crops are rotated so the hand axis points up, so a model
+// trained on near-upright hands classifies the same shapes turned upside down (the synthetic
+// sequences hold a hand at any in-plane rotation).
+TEST(GestureClassifierSvm, Regression_6_AlignedCropsCarryOverToOtherRotations) {
+  const TinySet train = MakeTinySet(3, 8);
+  TinySet test = MakeTinySet(4, 4);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> turn(150, 210);
+  // Rebuild the test hands turned by 150..210 degrees (same shapes, seeds as MakeTinySet draws them).
+  {
+    std::mt19937_64 r2(4);
+    std::uniform_real_distribution<double> jitter(-6, 6), rot(-15, 15), len(85, 100);
+    const std::vector<std::vector<double>> classes = {{95}, {110, 70}, {130, 95, 60}};
+    test.inputs.clear();
+    for (int k = 0; k < 4; ++k) {
+      for (const auto& angles : classes) {
+        DesignedHand d;
+        for (double a : angles) d.finger_angles_deg.push_back(a + jitter(r2));
+        d.rotation_deg = rot(r2) + turn(rng);
+        d.finger_length_px = len(r2);
+        GestureInput in;
+        in.hand = MakeDesignedHand(d);
+        test.inputs.push_back(in);
+      }
+    }
+  }
+  auto accuracy = [&](bool align) {
+    GestureClassifierParams params;
+    params.kind = GestureClassifierKind::kSvm;
+    params.svm.align_axis = align;
+    params.svm.curve_weight = 0;  // the curve is rotation-free already; test the crops alone
+    std::vector<GestureFeatures> feats;
+    for (const GestureInput& in : train.inputs) feats.push_back(ComputeGestureFeatures(in, params));
+    const GestureClassifier clf(TrainGestureClassifier(feats, train.labels, params));
+    int correct = 0;
+    for (size_t i = 0; i < test.inputs.size(); ++i) correct += clf.Predict(test.inputs[i]).label == test.labels[i];
+    return correct;
+  };
+  const int n = static_cast<int>(test.inputs.size());
+  EXPECT_GE(accuracy(true), n - 1);
+  EXPECT_LT(accuracy(false), n - 1);  // upright crops do not carry over
+}
+
 TEST(GestureClassifierTrain, RejectsBadInput) {
   GestureClassifierParams params;
   params.kind = GestureClassifierKind::kFemd;
@@ -138,6 +181,30 @@ TEST(GestureFolds, StratifiedAndDeterministic) {
     EXPECT_EQ(b, 5);
   }
   EXPECT_THROW(StratifiedFolds(labels, 1, 0), InvalidArgument);
+}
+
+// Issue 6: the wide-split finger params are stored; a file written before them (no split_wide
+// key) loads with the split off, as it was trained.
+TEST(GestureModelIo, Regression_6_WideSplitParamsRoundTripAndOldFilesKeepItOff) {
+  GestureClassifierParams params;
+  params.kind = GestureClassifierKind::kFemd;
+  params.fingers.split_wide = true;
+  params.fingers.finger_width = 0.5;
+  const TinySet train = MakeTinySet(1, 3);
+  std::vector<GestureFeatures> feats;
+  for (const GestureInput& in : train.inputs) feats.push_back(ComputeGestureFeatures(in, params));
+  test::TempDir dir("gesture_model_split");
+  SaveGestureModel(dir / "model.yml", TrainGestureClassifier(feats, train.labels, params));
+  const GestureModel loaded = LoadGestureModel(dir / "model.yml");
+  EXPECT_TRUE(loaded.params.fingers.split_wide);
+  EXPECT_DOUBLE_EQ(loaded.params.fingers.finger_width, 0.5);
+  std::ifstream in(dir / "model.yml");
+  std::string text, line;
+  while (std::getline(in, line)) {
+    if (line.find("split_wide") == std::string::npos) text += line + "\n";
+  }
+  std::ofstream(dir / "old.yml") << text;
+  EXPECT_FALSE(LoadGestureModel(dir / "old.yml").params.fingers.split_wide);
 }
 
 TEST(GestureModelIo, MissingOrForeignFileFailsWithItsName) {

@@ -79,6 +79,50 @@ TEST_P(GestureCurveFingers, DiscWithNFingersGivesNPeaksAtTheirAngles) {
 }
 INSTANTIATE_TEST_SUITE_P(GestureCounts, GestureCurveFingers, ::testing::Values(0, 1, 2, 3, 4, 5));
 
+// Issue 6: fingers held together (a flat hand, "four") make one wide pillar. With split_wide the
+// Lasso splits it by the finger width: a disc with N touching fingers counts N, each tip near its
+// finger's cap; without it the block is not counted as N.
+// (Two touching fingers are about a rope wide: the first pass takes them as one finger.)
+class GestureTouchingFingers : public ::testing::TestWithParam<int> {};
+
+TEST_P(GestureTouchingFingers, Regression_6_DiscWithNTouchingFingersCountsN) {
+  const int n = GetParam();
+  const std::vector<double> lengths = {88, 98, 94, 84};
+  for (double rotation : {0.0, 37.0}) {
+    SCOPED_TRACE(rotation);
+    DesignedHand d;
+    d.finger_width_px = 18;  // 0.45 palm radii
+    d.rotation_deg = rotation;
+    d.touching_lengths_px.assign(lengths.begin(), lengths.begin() + n);
+    const HandObservation hand = MakeDesignedHand(d);
+    const CenterDistanceCurve curve = ComputeCenterDistanceCurve(hand);
+    const std::vector<FingerSegment> plain = FindFingers(curve, FingerParams{});
+    EXPECT_NE(static_cast<int>(plain.size()), n) << "the block should not count without the split";
+    const std::vector<FingerSegment> split = FindFingers(curve, FingerParams{.split_wide = true});
+    ASSERT_EQ(static_cast<int>(split.size()), n);
+    // Each designed cap end has a tip within one finger width.
+    const cv::Point2d u = test::Dir(90 + rotation), v(-u.y, u.x);
+    for (int k = 0; k < n; ++k) {
+      const cv::Point2d cap_end = d.center + ((k - 0.5 * (n - 1)) * d.finger_width_px) * v + lengths[k] * u;
+      double best = 1e9;
+      for (const FingerSegment& s : split) best = std::min(best, cv::norm(s.tip_px - cap_end));
+      EXPECT_LE(best, d.finger_width_px) << "finger " << k;
+    }
+  }
+}
+INSTANTIATE_TEST_SUITE_P(GestureCounts, GestureTouchingFingers, ::testing::Values(3, 4));
+
+// The split leaves separate fingers and a fist-free palm alone.
+TEST(GestureTouchingFingers, SplitKeepsSpreadFingersAndNoFingers) {
+  for (int n : {0, 1, 3, 5}) {
+    const std::vector<double> all = {165, 125, 95, 65, 30};
+    DesignedHand d;
+    d.finger_angles_deg.assign(all.begin(), all.begin() + n);
+    const CenterDistanceCurve curve = ComputeCenterDistanceCurve(MakeDesignedHand(d));
+    EXPECT_EQ(static_cast<int>(FindFingers(curve, FingerParams{.split_wide = true}).size()), n);
+  }
+}
+
 TEST(GestureCurve, RotatedHandKeepsItsCurve) {
   DesignedHand d;
   d.finger_angles_deg = {125, 95, 30};

@@ -22,6 +22,10 @@ struct DesignedHand {
   double rotation_deg = 0;              ///< Rotates the whole hand (fingers and wrist) in the image.
   std::vector<double> spike_angles_deg;  ///< Designed noise: 1 px wide lines sticking out of the palm.
   double spike_length_px = 48;           ///< From the palm's edge.
+  /// Touching fingers: parallel fingers pointing along +90 (then rotated), side by side with no gap,
+  /// centred on the palm's axis, each a rectangle with a round cap (radius = half the width) from
+  /// the palm centre to its length (from the centre to the cap's end).
+  std::vector<double> touching_lengths_px;
 };
 
 inline cv::Point2d Dir(double image_angle_deg) {
@@ -43,6 +47,21 @@ inline HandObservation MakeDesignedHand(const DesignedHand& d) {
     cv::fillConvexPoly(mask, poly, 255);
   };
   for (double a : d.finger_angles_deg) rect(a + d.rotation_deg, 0, d.finger_length_px, d.finger_width_px);
+  {
+    const double w = d.finger_width_px;
+    const int n = static_cast<int>(d.touching_lengths_px.size());
+    const cv::Point2d u = Dir(90 + d.rotation_deg), v(-u.y, u.x);
+    for (int k = 0; k < n; ++k) {
+      const cv::Point2d base = d.center + ((k - 0.5 * (n - 1)) * w) * v;
+      const cv::Point2d cap = base + (d.touching_lengths_px[k] - 0.5 * w) * u;
+      std::vector<cv::Point> poly;
+      for (const cv::Point2d& p : {base + 0.5 * w * v, cap + 0.5 * w * v, cap - 0.5 * w * v, base - 0.5 * w * v}) {
+        poly.emplace_back(cvRound(p.x), cvRound(p.y));
+      }
+      cv::fillConvexPoly(mask, poly, 255);
+      cv::circle(mask, cv::Point(cvRound(cap.x), cvRound(cap.y)), cvRound(0.5 * w), 255, cv::FILLED);
+    }
+  }
   for (double a : d.spike_angles_deg) {
     const cv::Point2d tip = d.center + (d.radius_px + d.spike_length_px) * Dir(a + d.rotation_deg);
     cv::line(mask, cv::Point(cvRound(d.center.x), cvRound(d.center.y)), cv::Point(cvRound(tip.x), cvRound(tip.y)), 255, 1);

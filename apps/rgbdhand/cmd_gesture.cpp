@@ -38,6 +38,7 @@ double MsSince(Clock::time_point t0) {
 
 struct FeatureOptions {
   std::string finger_method = "lasso";
+  bool split_wide = FingerParams{}.split_wide;
   double threshold = FingerParams{}.threshold;
   double rope = FingerParams{}.rope_length;
   double step_deg = CurveParams{}.step_deg;
@@ -54,6 +55,8 @@ struct FeatureOptions {
 void AddFeatureOptions(CLI::App& cmd, FeatureOptions& o) {
   cmd.add_option("--finger-method", o.finger_method, "Finger segments: lasso or threshold")->capture_default_str();
   cmd.add_option("--threshold", o.threshold, "Threshold decomposition height, palm radii")->capture_default_str();
+  cmd.add_flag("--split-wide", o.split_wide, "Lasso: split wide pillars (touching fingers) by the finger width")
+      ->capture_default_str();
   cmd.add_option("--rope", o.rope, "Lasso rope length (about a finger's width), palm radii")->capture_default_str();
   cmd.add_option("--step", o.step_deg, "Curve angular step, degrees")->capture_default_str();
   cmd.add_option("--band-m", o.band_m,
@@ -68,7 +71,7 @@ void AddFeatureOptions(CLI::App& cmd, FeatureOptions& o) {
       ->capture_default_str();
   cmd.add_flag("--svm-relief", o.svm.depth_relief, "svm: depth crop background at the median level")
       ->capture_default_str();
-  cmd.add_flag("--svm-align", o.svm.align_axis, "svm: rotate the crop so the hand axis points up")->capture_default_str();
+  cmd.add_flag("--svm-align,!--no-svm-align", o.svm.align_axis, "svm: rotate the crop so the hand axis points up")->capture_default_str();
   cmd.add_option("--svm-thumb", o.svm.thumb_px, "svm: thumbnail side, px")->capture_default_str();
   cmd.add_option("--svm-c", o.svm.c, "svm: C")->capture_default_str();
   cmd.add_option("--svm-depth-range", o.svm.depth_range_m, "svm: metric depth crop half range, m")->capture_default_str();
@@ -88,6 +91,7 @@ void ApplyFeatureOptions(const FeatureOptions& o, GestureClassifierParams& p) {
   p.fingers.method = *m;
   p.fingers.threshold = o.threshold;
   p.fingers.rope_length = o.rope;
+  p.fingers.split_wide = o.split_wide;
   p.curve.step_deg = o.step_deg;
   p.svm = o.svm;
   if (!o.svm_weights.empty()) {
@@ -622,14 +626,16 @@ void RunCurve(const CurveOptions& o, const GlobalOptions& g) {
 
 struct TipOptions {
   int frames = 1000;
-  int train_frames = 600;
+  int train_frames = 1800;    // rendered training frames in total
+  int train_sequences = 150;  // ... from this many sequences (seeds train_seed, train_seed + 1, ...)
+  int train_stride = 3;       // every this many frames of each
   uint64_t seed = 7;
   uint64_t train_seed = 0;  // 0 = seed + 1000003
   std::string pose = "free";
   double min_depth_m = 0.5, max_depth_m = 1.0;
   double tolerance_m = 0.015;
   double gesture_min_s = 0.4, gesture_max_s = 0.8;
-  std::string classifier = "femd";
+  std::string classifier = "svm";
   bool json = false;
   std::string dump;  // folder for overlays of hands whose finger count is wrong
   FeatureOptions features;
@@ -640,10 +646,12 @@ struct SynthHand {
   HandGroundTruth truth;
 };
 
+// Renders frames 0, stride, 2 stride, ... (`frames` of them) of the sequence drawn from `seed` and
+// describes every hand not in a gesture transition (from its ground-truth mask).
 std::vector<SynthHand> RenderHands(const TipOptions& o, uint64_t seed, int frames, const GlobalOptions& g,
-                                   int* skipped) {
+                                   int* skipped, int stride = 1, bool progress = true) {
   SynthParams sp;
-  sp.frames = frames;
+  sp.frames = std::max(1, frames * stride);
   sp.pose_mode = o.pose == "person" ? PoseMode::kPerson : PoseMode::kFree;
   sp.min_hand_depth_m = o.min_depth_m;
   sp.max_hand_depth_m = o.max_depth_m;
@@ -652,9 +660,9 @@ std::vector<SynthHand> RenderHands(const TipOptions& o, uint64_t seed, int frame
   sp.transition_s = std::min(sp.transition_s, 0.5 * o.gesture_min_s);
   const SynthSequence seq(sp, PresetCalibration(CameraPreset::kKinectV2), seed);
   std::vector<SynthHand> out;
-  Progress p("rendering synthetic frames", frames, !g.quiet);
+  Progress p("rendering synthetic frames", frames, progress && !g.quiet);
   for (int i = 0; i < frames; ++i) {
-    const SynthFrame f = seq.Render(i);
+    const SynthFrame f = seq.Render(i * stride);
     const HandDepth hd{f.frame.depth, f.frame.depth_unit_m, f.frame.calibration.depth};
     for (const HandGroundTruth& h : f.ground_truth.hands) {
       if (h.in_transition || h.mask_area_px < 50) {
@@ -676,6 +684,30 @@ std::vector<SynthHand> RenderHands(const TipOptions& o, uint64_t seed, int frame
   return out;
 }
 
+// The spread of a set's hand poses, from the ground truth: the image angle of palm centre -> the mean
+// of the four fingertips (45-degree bins, 0 = +x, 90 = up) and the palm depth range. One synthetic
+// sequence holds one hand whose in-plane rotation, tilt and depth are drawn once per sequence.
+std::string PoseSpread(const std::vector<SynthHand>& hands) {
+  std::array<int, 8> bins{};
+  double zmin = 1e9, zmax = -1e9;
+  for (const SynthHand& sh : hands) {
+    cv::Point2d tips(0, 0);
+    for (int f = 1; f < kFingerCount; ++f) tips += cv::Point2d(sh.truth.fingertips[f].pixel.col, sh.truth.fingertips[f].pixel.row);
+    tips *= 0.25;
+    const cv::Point2d d = tips - cv::Point2d(sh.truth.palm_center_px.col, sh.truth.palm_center_px.row);
+    double a = std::atan2(-d.y, d.x) * 180.0 / CV_PI;
+    if (a < 0) a += 360;
+    ++bins[static_cast<size_t>(std::min(7, int(a / 45)))];
+    zmin = std::min(zmin, sh.truth.palm_center_m[2]);
+    zmax = std::max(zmax, sh.truth.palm_center_m[2]);
+  }
+  std::string s = "hand angle per 45 deg:";
+  for (int b : bins) s += " " + std::to_string(b);
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "; palm depth %.2f..%.2f m", zmin, zmax);
+  return s + buf;
+}
+
 void RunTips(const TipOptions& o, const GlobalOptions& g) {
   if (o.pose != "free" && o.pose != "person") throw UsageError("--pose must be free or person");
   GestureClassifierParams params;
@@ -684,6 +716,7 @@ void RunTips(const TipOptions& o, const GlobalOptions& g) {
   params.kind = kinds.at(0);
   int skipped = 0;
   const std::vector<SynthHand> hands = RenderHands(o, o.seed, o.frames, g, &skipped);
+  Note(g, "test set: " + PoseSpread(hands));
   int64_t tp = 0, fp = 0, fn = 0, count_ok = 0;
   double ms = 0;
   std::map<int, std::array<int, 2>> count_table;  // truth count -> {ok, total}
@@ -737,10 +770,27 @@ void RunTips(const TipOptions& o, const GlobalOptions& g) {
   const double count_acc = hands.empty() ? 0 : double(count_ok) / double(hands.size());
   // Gestures: a classifier trained on a disjoint synthetic sequence.
   double gesture_acc = -1;
+  std::map<std::string, std::array<int, 2>> gesture_table;  // gesture -> {classified ok, total}
+  std::map<std::string, int> gesture_errors;                // "truth->predicted" -> count
   if (o.train_frames > 0) {
+    // One synthetic sequence holds one hand whose in-plane rotation, tilt, depth and size are drawn
+    // once (they only sway a little over time): a single training sequence teaches one pose. So the
+    // training set comes from many short sequences, each from its own seed (none the test's), every
+    // train_stride-th frame of each.
     int skipped_train = 0;
-    const std::vector<SynthHand> train =
-        RenderHands(o, o.train_seed ? o.train_seed : o.seed + 1000003, o.train_frames, g, &skipped_train);
+    std::vector<SynthHand> train;
+    const uint64_t base = o.train_seed ? o.train_seed : o.seed + 1000003;
+    const int sequences = std::max(1, std::min(o.train_sequences, o.train_frames));
+    Progress p("rendering training sequences", sequences, !g.quiet);
+    uint64_t seed = base;
+    for (int k = 0; k < sequences; ++k, ++seed) {
+      if (seed == o.seed) ++seed;  // never the test sequence
+      const int frames = o.train_frames / sequences + (k < o.train_frames % sequences ? 1 : 0);
+      std::vector<SynthHand> part = RenderHands(o, seed, frames, g, &skipped_train, o.train_stride, false);
+      train.insert(train.end(), std::make_move_iterator(part.begin()), std::make_move_iterator(part.end()));
+      p.Update(k + 1);
+    }
+    p.Finish();
     std::vector<GestureFeatures> tf;
     std::vector<std::string> tl;
     for (const SynthHand& sh : train) {
@@ -752,9 +802,18 @@ void RunTips(const TipOptions& o, const GlobalOptions& g) {
     for (const std::string& l : tl) ++train_counts[l];
     std::string summary;
     for (const auto& [l, n] : train_counts) summary += " " + l + " " + std::to_string(n);
-    Note(g, "gesture training set (" + std::to_string(tl.size()) + " hands):" + summary);
+    Note(g, "gesture training set (" + std::to_string(tl.size()) + " hands from " + std::to_string(sequences) +
+                " sequences, seeds " + std::to_string(base) + ".." + std::to_string(seed - 1) + "):" + summary + "; " + PoseSpread(train));
     int ok = 0;
-    for (const SynthHand& sh : hands) ok += clf.Predict(sh.input).label == ToString(sh.truth.gesture);
+    for (const SynthHand& sh : hands) {
+      const std::string truth = ToString(sh.truth.gesture);
+      const std::string predicted = clf.Predict(sh.input).label;
+      const bool hit = predicted == truth;
+      ok += hit;
+      if (!hit) ++gesture_errors[truth + "->" + predicted];
+      gesture_table[truth][0] += hit;
+      gesture_table[truth][1] += 1;
+    }
     gesture_acc = hands.empty() ? 0 : double(ok) / double(hands.size());
   }
   if (o.json) {
@@ -781,7 +840,14 @@ void RunTips(const TipOptions& o, const GlobalOptions& g) {
   std::printf("\nfinger count by gesture:");
   for (const auto& [k, v] : gesture_count_table) std::printf(" %s %d/%d", k.c_str(), v[0], v[1]);
   std::printf("\n");
-  if (gesture_acc >= 0) std::printf("gesture accuracy (%s, trained on %d other frames) %.4f\n", o.classifier.c_str(), o.train_frames, gesture_acc);
+  if (gesture_acc >= 0) {
+    std::printf("gesture by gesture:");
+    for (const auto& [k, v] : gesture_table) std::printf(" %s %d/%d", k.c_str(), v[0], v[1]);
+    std::printf("\ngesture errors (truth->predicted):");
+    for (const auto& [k, v] : gesture_errors) std::printf(" %s %d", k.c_str(), v);
+    std::printf("\n");
+  }
+  if (gesture_acc >= 0) std::printf("gesture accuracy (%s, trained on %d frames of %d other sequences) %.4f\n", o.classifier.c_str(), o.train_frames, std::max(1, std::min(o.train_sequences, o.train_frames)), gesture_acc);
   std::printf("curve + fingertips: %.3f ms per hand\n", hands.empty() ? 0 : ms / double(hands.size()));
 }
 
@@ -845,16 +911,25 @@ void AddGestureCommands(CLI::App& app, const GlobalOptions& g) {
   }
   {
     auto o = std::make_shared<TipOptions>();
+    o->features.svm.align_axis = true;  // free pose: any in-plane rotation
     CLI::App* cmd = EvalCommand(app)->add_subcommand(
         "fingertips",
         "Fingertips, finger counts and gestures on synthetic Kinect v2 frames (noise on) from the ground-truth hand "
         "masks: tip precision / recall (a tip within --tolerance of an extended, visible ground-truth tip), count "
         "accuracy, and the accuracy of a classifier trained on a disjoint synthetic sequence.");
     cmd->add_option("--frames", o->frames, "Evaluation frames")->capture_default_str();
-    cmd->add_option("--train-frames", o->train_frames, "Frames of the disjoint training sequence; 0 = no gestures")
+    cmd->add_option("--train-frames", o->train_frames,
+                    "Rendered frames of the gesture training set in total; 0 = no gestures")
+        ->capture_default_str();
+    cmd->add_option("--train-sequences", o->train_sequences,
+                    "Training frames come from this many sequences (seeds --train-seed, +1, ...; never --seed): "
+                    "each sequence draws one hand pose")
+        ->capture_default_str();
+    cmd->add_option("--train-stride", o->train_stride, "Training: every this many frames of each sequence")
+        ->check(CLI::Range(1, 1000))
         ->capture_default_str();
     cmd->add_option("--seed", o->seed, "Sequence seed")->capture_default_str();
-    cmd->add_option("--train-seed", o->train_seed, "Training sequence seed; 0 = seed + 1000003")->capture_default_str();
+    cmd->add_option("--train-seed", o->train_seed, "First training sequence seed; 0 = seed + 1000003")->capture_default_str();
     cmd->add_option("--pose", o->pose, "free (hand anywhere in the depth range) or person")->capture_default_str();
     cmd->add_option("--min-depth", o->min_depth_m, "free: nearest hand depth, m")->capture_default_str();
     cmd->add_option("--max-depth", o->max_depth_m, "free: farthest hand depth, m")->capture_default_str();

@@ -79,6 +79,19 @@ struct FingerParams {
                                  ///< (palm radii) of its farthest one; 0..1.
   double wrist_margin_deg = 20;  ///< No finger tip within this many degrees of the wrist; 0..90.
   int max_fingers = 5;           ///< Keep at most this many (the tallest); 1..10.
+  /// Lasso, touching fingers (a flat hand, four held together): the rope tightens on the block's top
+  /// and the pillar is too short. The peaks left over are swept again with a rope as wide as the
+  /// block and a rise tolerance that passes the notches between touching fingertips; a pillar that
+  /// is then long enough is split into round(mean width / finger_width) fingers (at least 2).
+  /// Off by default: on the synthetic hands a fist's outline makes the same wide pillars (docs).
+  bool split_wide = false;
+  double finger_width = 0.45;    ///< One finger's width, palm radii (distal phalanx ~17 mm, palm radius
+                                 ///< ~38 mm); 0.1..2.
+  double wide_rope_length = 2.6; ///< The wide sweep's rope, palm radii; > rope_length, <= 6.
+  double wide_rise_eps = 0.3;    ///< The wide sweep's rise tolerance, palm radii (a fingertip notch is
+                                 ///< about a finger radius deep, a valley between spread fingers ~1); 0..1.
+  double wide_base = 1.2;        ///< The wide sweep stops on a side where the contour comes nearer the
+                                 ///< palm centre than this (palm radii): the block's root; 0..3.
   std::vector<std::string> Validate() const;
 };
 

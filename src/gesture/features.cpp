@@ -44,6 +44,10 @@ std::vector<std::string> FingerParams::Validate() const {
   if (max_fingers < 1 || max_fingers > 10) p.push_back("max_fingers must be in [1, 10]");
   if (!(rise_eps >= 0 && rise_eps <= 0.5)) p.push_back("rise_eps must be in [0, 0.5]");
   if (!(tip_band >= 0 && tip_band <= 1)) p.push_back("tip_band must be in [0, 1]");
+  if (!(finger_width >= 0.1 && finger_width <= 2)) p.push_back("finger_width must be in [0.1, 2]");
+  if (!(wide_rope_length > rope_length && wide_rope_length <= 6)) p.push_back("wide_rope_length must be in (rope_length, 6]");
+  if (!(wide_rise_eps >= 0 && wide_rise_eps <= 1)) p.push_back("wide_rise_eps must be in [0, 1]");
+  if (!(wide_base >= 0 && wide_base <= 3)) p.push_back("wide_base must be in [0, 3]");
   return p;
 }
 
@@ -228,15 +232,13 @@ std::vector<FingerSegment> FindFingersLasso(const CenterDistanceCurve& curve, co
   std::vector<bool> taken(n, false);
   const int bins = static_cast<int>(curve.distance.size());
   auto bin_of = [&](int i) { return std::clamp(static_cast<int>(curve.walk_angle_deg[i] / curve.step_deg), 0, bins - 1); };
-  for (int p : peaks) {
-    if (taken[p]) continue;
-    const double tip_angle = curve.walk_angle_deg[p];
-    if (!closed && (tip_angle < params.wrist_margin_deg || tip_angle > 360 - params.wrist_margin_deg)) continue;
-    int l = p, r = p;  // unwrapped indices
+  // The sweep from peak p: the rope's ends l <= p <= r (unwrapped indices).
+  auto sweep = [&](int p, double rope, double rise, double base, int& l, int& r) {
+    l = p, r = p;
     int steps = 0;
     while (steps++ < n) {
-      const bool l_susp = !valid(l - 1) || taken[idx(l - 1)] || d[idx(l - 1)] > d[idx(l)] + params.rise_eps;
-      const bool r_susp = !valid(r + 1) || taken[idx(r + 1)] || d[idx(r + 1)] > d[idx(r)] + params.rise_eps;
+      const bool l_susp = !valid(l - 1) || taken[idx(l - 1)] || d[idx(l - 1)] > d[idx(l)] + rise || d[idx(l - 1)] < base;
+      const bool r_susp = !valid(r + 1) || taken[idx(r + 1)] || d[idx(r + 1)] > d[idx(r)] + rise || d[idx(r + 1)] < base;
       if (l_susp && r_susp) break;
       if (!l_susp && (r_susp || d[idx(l - 1)] >= d[idx(r + 1)])) {
         --l;
@@ -244,8 +246,21 @@ std::vector<FingerSegment> FindFingersLasso(const CenterDistanceCurve& curve, co
         ++r;
       }
       if (r - l + 1 >= n) break;
-      if (cv::norm(pt[idx(l)] - pt[idx(r)]) / curve.radius_px >= params.rope_length) break;  // tightened
+      if (cv::norm(pt[idx(l)] - pt[idx(r)]) / curve.radius_px >= rope) break;  // tightened
     }
+  };
+  auto near_wrist = [&](int p) {
+    const double tip_angle = curve.walk_angle_deg[p];
+    return !closed && (tip_angle < params.wrist_margin_deg || tip_angle > 360 - params.wrist_margin_deg);
+  };
+  auto bin_of_px = [&](cv::Point2d q) {
+    const double a = Wrap360(std::atan2(-(q.y - curve.center_px.y), q.x - curve.center_px.x) / kDeg - curve.wrist_angle_deg);
+    return std::clamp(static_cast<int>(a / curve.step_deg), 0, bins - 1);
+  };
+  for (int p : peaks) {
+    if (taken[p] || near_wrist(p)) continue;
+    int l = p, r = p;
+    sweep(p, params.rope_length, params.rise_eps, -1.0, l, r);
     const cv::Point2d mid = 0.5 * (pt[idx(l)] + pt[idx(r)]);
     const double length = cv::norm(pt[p] - mid) / curve.radius_px;
     if (length < params.min_height) continue;
@@ -265,11 +280,7 @@ std::vector<FingerSegment> FindFingersLasso(const CenterDistanceCurve& curve, co
     s.tip_px = sum / std::max(1, m);
     s.tip_distance = d[p];
     s.height = length;
-    {
-      double a = std::atan2(-(s.tip_px.y - curve.center_px.y), s.tip_px.x - curve.center_px.x) / kDeg - curve.wrist_angle_deg;
-      a = Wrap360(a);
-      s.tip = std::clamp(static_cast<int>(a / curve.step_deg), 0, bins - 1);
-    }
+    s.tip = bin_of_px(s.tip_px);
     s.begin = s.end = s.tip;
     for (int i = l; i <= r; ++i) {
       taken[idx(i)] = true;
@@ -279,6 +290,67 @@ std::vector<FingerSegment> FindFingersLasso(const CenterDistanceCurve& curve, co
     // The FEMD weight: the pillar's area in palm radii squared, over the ring of radius ~ tip.
     s.area = area / std::max(1.0, s.tip_distance);
     out.push_back(s);
+  }
+  if (params.split_wide) {
+    for (int p : peaks) {
+      if (taken[p] || near_wrist(p)) continue;
+      int l = p, r = p;
+      sweep(p, params.wide_rope_length, params.wide_rise_eps, params.wide_base, l, r);
+      const cv::Point2d mid = 0.5 * (pt[idx(l)] + pt[idx(r)]);
+      const double length = cv::norm(pt[p] - mid) / curve.radius_px;
+      if (length < params.min_height || r - l < 4) continue;
+      std::vector<cv::Point2f> poly;
+      for (int i = l; i <= r; ++i) poly.emplace_back(pt[idx(i)]);
+      const double area = cv::contourArea(poly) / (curve.radius_px * curve.radius_px);
+      if (area / length < params.min_mean_width * params.rope_length) continue;
+      // The pillar's width across its axis (rope midpoint -> peak) over its upper half gives the
+      // number of fingers; it is split into that many equal strips, each strip's tip its point
+      // farthest along the axis.
+      const cv::Point2d axis = (pt[p] - mid) / (length * curve.radius_px);
+      const cv::Point2d across(-axis.y, axis.x);
+      double t_lo = 1e300, t_hi = -1e300;
+      for (int i = l; i <= r; ++i) {
+        const cv::Point2d q = pt[idx(i)] - mid;
+        if (q.dot(axis) < 0.5 * length * curve.radius_px) continue;
+        t_lo = std::min(t_lo, q.dot(across));
+        t_hi = std::max(t_hi, q.dot(across));
+      }
+      if (!(t_hi > t_lo)) continue;
+      const int count = std::min(params.max_fingers,
+                                 static_cast<int>(std::lround((t_hi - t_lo) / curve.radius_px / params.finger_width)));
+      if (count < 2) continue;
+      const double strip = (t_hi - t_lo) / count;
+      for (int k = 0; k < count; ++k) {
+        int best = -1;
+        double best_h = -1e300;
+        for (int i = l; i <= r; ++i) {
+          const cv::Point2d q = pt[idx(i)] - mid;
+          const double t = q.dot(across);
+          if (t < t_lo + k * strip || t > t_lo + (k + 1) * strip) continue;
+          if (q.dot(axis) > best_h) best_h = q.dot(axis), best = i;
+        }
+        if (best < 0) continue;
+        FingerSegment s;
+        cv::Point2d sum(0, 0);
+        int m = 0;
+        for (int i = l; i <= r; ++i) {
+          const cv::Point2d q = pt[idx(i)] - mid;
+          const double t = q.dot(across);
+          if (t < t_lo + k * strip || t > t_lo + (k + 1) * strip) continue;
+          if (q.dot(axis) >= best_h - params.tip_band * curve.radius_px) sum += pt[idx(i)], ++m;
+        }
+        s.tip_px = sum / std::max(1, m);
+        s.walk_begin = idx(l);
+        s.walk_end = idx(r);
+        s.walk_tip = idx(best);
+        s.tip_distance = d[idx(best)];
+        s.height = best_h / curve.radius_px;
+        s.tip = s.begin = s.end = bin_of_px(s.tip_px);
+        s.area = area / count / std::max(1.0, s.tip_distance);
+        out.push_back(s);
+      }
+      for (int i = l; i <= r; ++i) taken[idx(i)] = true;
+    }
   }
   if (static_cast<int>(out.size()) > params.max_fingers) {
     std::sort(out.begin(), out.end(), [](const FingerSegment& a, const FingerSegment& b) { return a.height > b.height; });

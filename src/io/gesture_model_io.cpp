@@ -32,6 +32,11 @@ void WriteParams(cv::FileStorage& fs, const GestureClassifierParams& p) {
   fs << "tip_band" << p.fingers.tip_band;
   fs << "wrist_margin_deg" << p.fingers.wrist_margin_deg;
   fs << "max_fingers" << p.fingers.max_fingers;
+  fs << "split_wide" << int(p.fingers.split_wide);
+  fs << "finger_width" << p.fingers.finger_width;
+  fs << "wide_rope_length" << p.fingers.wide_rope_length;
+  fs << "wide_rise_eps" << p.fingers.wide_rise_eps;
+  fs << "wide_base" << p.fingers.wide_base;
   fs << "femd_beta" << p.femd.beta;
   fs << "femd_templates_per_class" << p.femd_templates_per_class;
   fs << "relative_depth_scale" << p.moments.relative_depth_scale;
@@ -102,6 +107,13 @@ GestureClassifierParams ReadParams(const cv::FileNode& n, const std::string& whe
   Get(n, "tip_band", p.fingers.tip_band);
   Get(n, "wrist_margin_deg", p.fingers.wrist_margin_deg);
   Get(n, "max_fingers", p.fingers.max_fingers);
+  int split = 0;  // files before the wide split have no key: off, as they were trained
+  Get(n, "split_wide", split);
+  p.fingers.split_wide = split != 0;
+  Get(n, "finger_width", p.fingers.finger_width);
+  Get(n, "wide_rope_length", p.fingers.wide_rope_length);
+  Get(n, "wide_rise_eps", p.fingers.wide_rise_eps);
+  Get(n, "wide_base", p.fingers.wide_base);
   Get(n, "femd_beta", p.femd.beta);
   Get(n, "femd_templates_per_class", p.femd_templates_per_class);
   Get(n, "relative_depth_scale", p.moments.relative_depth_scale);
