@@ -107,6 +107,15 @@ std::vector<std::string> PointingParams::Validate() const {
   if (!(max_tip_depth_jump_m > 0)) {
     e.push_back("max_tip_depth_jump_m must be > 0 (got " + std::to_string(max_tip_depth_jump_m) + ")");
   }
+  if (!(finger_fit_px >= 0 && finger_fit_px <= 1000)) {
+    e.push_back("finger_fit_px must be in [0, 1000] (got " + std::to_string(finger_fit_px) + ")");
+  }
+  if (!(finger_tip_radius_m >= 0 && finger_tip_radius_m <= 0.03)) {
+    e.push_back("finger_tip_radius_m must be in [0, 0.03] (got " + std::to_string(finger_tip_radius_m) + ")");
+  }
+  if (!(finger_base_radius_m >= 0 && finger_base_radius_m <= 0.03)) {
+    e.push_back("finger_base_radius_m must be in [0, 0.03] (got " + std::to_string(finger_base_radius_m) + ")");
+  }
   if (!(image_constrained_min_deg >= 0 && image_constrained_min_deg <= 90)) {
     e.push_back("image_constrained_min_deg must be in [0, 90] (got " + std::to_string(image_constrained_min_deg) + ")");
   }
@@ -170,6 +179,9 @@ PointingEstimate ByAxis(const std::vector<cv::Point3d>& points, const PointingPa
 /// along it by the Theil-Sen slope (the median of pairwise slopes: robust to a third of outliers,
 /// such as mixed pixels). Oriented so that its image is along `towards_tip_px` (the palm-to-tip
 /// image direction); nullopt for fewer than 4 points or a degenerate fit.
+std::optional<cv::Vec3d> DirectionAlongImageLine(const std::vector<cv::Point3f>& finger, const CameraIntrinsics& k,
+                                                 cv::Point2d a, cv::Point2d p0);
+
 std::optional<cv::Vec3d> ImageConstrainedDirection(const std::vector<cv::Point3f>& finger, const CameraIntrinsics& k,
                                                    const cv::Point2d& towards_tip_px) {
   if (finger.size() < 4) return std::nullopt;
@@ -183,19 +195,46 @@ std::optional<cv::Vec3d> ImageConstrainedDirection(const std::vector<cv::Point3f
   cv::fitLine(px, l2, cv::DIST_HUBER, 0, 0.01, 0.01);
   cv::Point2d a(l2[0], l2[1]);
   if (a.dot(towards_tip_px) < 0) a = -a;
-  const cv::Point2d p0(l2[2], l2[3]);
+  return DirectionAlongImageLine(finger, k, a, cv::Point2d(l2[2], l2[3]));
+}
+
+/// The 3D direction of the image line p0 + s a (a unit, towards the tip) with the depth along it
+/// from `finger`'s points: the front-most point per pixel step, then the Theil-Sen slope.
+std::optional<cv::Vec3d> DirectionAlongImageLine(const std::vector<cv::Point3f>& finger, const CameraIntrinsics& k,
+                                                 cv::Point2d a, cv::Point2d p0) {
+  if (finger.size() < 3) return std::nullopt;
+  std::vector<cv::Point2d> px;
+  px.reserve(finger.size());
+  for (const cv::Point3f& p : finger) {
+    if (!(p.z > 0)) return std::nullopt;
+    px.emplace_back(k.fx * p.x / p.z + k.cx, k.fy * p.y / p.z + k.cy);
+  }
   std::vector<double> s(finger.size());
   double s_min = 1e300, s_max = -1e300;
   for (size_t i = 0; i < finger.size(); ++i) {
-    s[i] = (cv::Point2d(px[i]) - p0).dot(a);
+    s[i] = (px[i] - p0).dot(a);
     s_min = std::min(s_min, s[i]);
     s_max = std::max(s_max, s[i]);
   }
   if (s_max - s_min < 2) return std::nullopt;  // under 2 px long: no image direction
-  std::vector<double> slopes;
-  slopes.reserve(finger.size() * (finger.size() - 1) / 2);
+  // Mixed pixels (between the finger and what is behind it) lie behind the finger, never in front:
+  // per pixel step along the line only the point nearest the camera stays.
+  const int bins = static_cast<int>(std::floor(s_max - s_min)) + 1;
+  std::vector<int> front(static_cast<size_t>(bins), -1);
   for (size_t i = 0; i < finger.size(); ++i) {
-    for (size_t j = i + 1; j < finger.size(); ++j) {
+    const size_t b = static_cast<size_t>(std::clamp(static_cast<int>(std::floor(s[i] - s_min)), 0, bins - 1));
+    if (front[b] < 0 || finger[i].z < finger[static_cast<size_t>(front[b])].z) front[b] = static_cast<int>(i);
+  }
+  std::vector<size_t> kept;
+  for (const int i : front) {
+    if (i >= 0) kept.push_back(static_cast<size_t>(i));
+  }
+  if (kept.size() < 3) return std::nullopt;
+  std::vector<double> slopes;
+  slopes.reserve(kept.size() * (kept.size() - 1) / 2);
+  for (size_t a_i = 0; a_i < kept.size(); ++a_i) {
+    for (size_t b_i = a_i + 1; b_i < kept.size(); ++b_i) {
+      const size_t i = kept[a_i], j = kept[b_i];
       const double ds = s[j] - s[i];
       if (std::abs(ds) >= 0.5) slopes.push_back((finger[j].z - finger[i].z) / ds);
     }
@@ -204,8 +243,9 @@ std::optional<cv::Vec3d> ImageConstrainedDirection(const std::vector<cv::Point3f
   const auto mid = slopes.begin() + static_cast<std::ptrdiff_t>(slopes.size() / 2);
   std::nth_element(slopes.begin(), mid, slopes.end());
   const double g = *mid;
-  std::vector<double> z0(finger.size());
-  for (size_t i = 0; i < finger.size(); ++i) z0[i] = finger[i].z - g * s[i];
+  std::vector<double> z0;
+  z0.reserve(kept.size());
+  for (const size_t i : kept) z0.push_back(finger[i].z - g * s[i]);
   const auto zmid = z0.begin() + static_cast<std::ptrdiff_t>(z0.size() / 2);
   std::nth_element(z0.begin(), zmid, z0.end());
   auto At = [&](double t) {
@@ -317,7 +357,27 @@ PointingEstimate ByFingerLine(const HandObservation& hand, const cv::Mat& depth,
       near_axis.emplace_back(static_cast<float>(hp.m[0]), static_cast<float>(hp.m[1]), static_cast<float>(hp.m[2]));
     }
     if (static_cast<int>(near_axis.size()) < 2 * min_points) return e;
-    const auto d = ImageConstrainedDirection(near_axis, k, axis2);
+    // The image line: the finger's mask pixels (with depth or without), else palm centre to tip.
+    std::vector<cv::Point2f> finger_px;
+    for (int row = box.y; row < box.br().y; ++row) {
+      const uint8_t* m = hand.mask.ptr<uint8_t>(row - hand.bbox_px.y);
+      for (int col = box.x; col < box.br().x; ++col) {
+        if (!m[col - hand.bbox_px.x]) continue;
+        const cv::Point2d q = cv::Point2d(col, row) - palm;
+        if (q.dot(axis2) >= exclusion && std::abs(q.x * axis2.y - q.y * axis2.x) <= halfwidth) {
+          finger_px.emplace_back(static_cast<float>(col), static_cast<float>(row));
+        }
+      }
+    }
+    cv::Point2d a = axis2, p0 = palm;
+    if (finger_px.size() >= 3) {
+      cv::Vec4f l2;
+      cv::fitLine(finger_px, l2, cv::DIST_HUBER, 0, 0.01, 0.01);
+      a = cv::Point2d(l2[0], l2[1]);
+      if (a.dot(axis2) < 0) a = -a;
+      p0 = cv::Point2d(l2[2], l2[3]);
+    }
+    const auto d = DirectionAlongImageLine(near_axis, k, a, p0);
     if (!d) return e;
     e.direction = *d;
     e.origin_m = tip_3d;
@@ -335,17 +395,28 @@ PointingEstimate ByFingerLine(const HandObservation& hand, const cv::Mat& depth,
   // The first selection is cut by image-space bounds, slanted to the finger in 3D, which tilts the
   // fit. Select again around the fitted line, cut perpendicular to it, and fit again (twice: the
   // second pass starts from a line already along the finger).
-  for (int pass = 0; pass < 2; ++pass) {
-    const double radius2 = params.finger_radius_m * params.finger_radius_m;
+  const double radius2 = params.finger_radius_m * params.finger_radius_m;
+  // The refit's length: `finger_fit_length_m`, shortened on near hands to what `finger_fit_px`
+  // pixels cover (at least 3.5 cm, two phalanges): there a finger has pixels to spare, and the
+  // knuckles and the curled fingers beside the finger's base tilt a longer fit towards the camera.
+  const double fit_length_m =
+      params.finger_fit_px > 0
+          ? std::clamp(params.finger_fit_px * tip_z / k.fx, std::min(0.035, params.finger_fit_length_m), params.finger_fit_length_m)
+          : params.finger_fit_length_m;
+  // The farthest hand point along the line among those near it.
+  auto TipAlong = [&](const cv::Vec3d& from, const cv::Vec3d& along) {
     double t_tip = -1e300;
     for (const HandPoint& hp : hand_points) {
-      const cv::Vec3d& p = hp.m;
-      const double t = (p - on_line).dot(dir);
-      const cv::Vec3d off = p - on_line - t * dir;
+      const double t = (hp.m - from).dot(along);
+      const cv::Vec3d off = hp.m - from - t * along;
       if (off.dot(off) <= radius2) t_tip = std::max(t_tip, t);
     }
+    return t_tip;
+  };
+  for (int pass = 0; pass < 2; ++pass) {
+    const double t_tip = TipAlong(on_line, dir);
     std::vector<cv::Point3f> again;
-    const double t_from = t_tip - params.finger_fit_length_m;
+    const double t_from = t_tip - fit_length_m;
     for (const HandPoint& hp : hand_points) {
       const cv::Vec3d& p = hp.m;
       const double t = (p - on_line).dot(dir);
@@ -366,6 +437,26 @@ PointingEstimate ByFingerLine(const HandObservation& hand, const cv::Mat& depth,
   double t_max = -1e300;
   for (const cv::Point3f& p : finger) t_max = std::max(t_max, (cv::Vec3d(p.x, p.y, p.z) - on_line).dot(dir));
   e.origin_m = ToPoint(on_line + t_max * dir);
+  // The camera sees the finger's near side, the surface one radius in front of the axis, and a
+  // finger narrows towards its tip: the surface line is tilted away from the camera against the
+  // axis. Each point goes back along its viewing ray by the local radius (tapering linearly from
+  // finger_base_radius_m at the fit's inner end to finger_tip_radius_m at the tip) and the line is
+  // fitted again.
+  if (params.finger_tip_radius_m > 0 && static_cast<int>(finger.size()) >= min_points) {
+    double t_min = 1e300;
+    for (const cv::Point3f& p : finger) t_min = std::min(t_min, (cv::Vec3d(p.x, p.y, p.z) - on_line).dot(dir));
+    const double span = std::max(t_max - t_min, 1e-6);
+    for (cv::Point3f& p : finger) {
+      const cv::Vec3d q(p.x, p.y, p.z);
+      const double u = std::clamp((t_max - (q - on_line).dot(dir)) / span, 0.0, 1.0);
+      const double radius = params.finger_tip_radius_m + u * (params.finger_base_radius_m - params.finger_tip_radius_m);
+      const cv::Vec3d back = q + radius * Unit(q);
+      p = cv::Point3f(static_cast<float>(back[0]), static_cast<float>(back[1]), static_cast<float>(back[2]));
+    }
+    cv::fitLine(finger, line, cv::DIST_HUBER, 0, 0.01, 0.01);
+    const cv::Vec3d refined = Unit(cv::Vec3d(line[0], line[1], line[2]));
+    dir = refined.dot(dir) < 0 ? -refined : refined;
+  }
   // Depth is the noisy coordinate (and mixed pixels between a finger and the body behind it lie along
   // the viewing ray), the image position is not: the direction is taken again from the finger's
   // line in the image and a robust (Theil-Sen) depth slope along it.

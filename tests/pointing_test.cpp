@@ -131,7 +131,14 @@ TEST(Pointing, FingerLineGivesTheDirectionOfAStraightFingerWithinADegree) {
     const cv::Rect box = cv::boundingRect(h.mask);
     const auto hand = DescribeHand(h.mask(box), box, {h.depth, 0.001, k}, {}, h.wrist_px);
     ASSERT_TRUE(hand.has_value());
-    const PointingEstimate e = EstimatePointing(*hand, h.depth, 0.001, k);
+    // The finger is a flat strip of constant width, and this checks the line fit itself: no taper
+    // (the default taper model is a real finger's, narrower at the tip, and tilts a strip's line by
+    // about 2.5 degrees) and the full 5 cm fit (the default shortens it to 12 px, 3.5 cm at 1 m,
+    // which on this strip gives up to 2.8 degrees).
+    PointingParams params;
+    params.finger_tip_radius_m = params.finger_base_radius_m;
+    params.finger_fit_px = 0;
+    const PointingEstimate e = EstimatePointing(*hand, h.depth, 0.001, k, params);
     ASSERT_TRUE(e.found);
     EXPECT_LT(AngleBetweenDeg(e.direction, dir), 1.0) << dir;
     // The origin is the fingertip: 11 cm from the palm centre along the finger.

@@ -51,6 +51,12 @@ struct PointingParams {
   double finger_radius_m = 0.012;        ///< kFingerLine refit: points within this of the first line; (0, 0.05].
   double finger_fit_length_m = 0.05;     ///< kFingerLine refit: and within this of the tip along it
                                          ///< (the outer phalanges, whose direction the ray takes); (0, 0.2].
+  double finger_fit_px = 12;             ///< kFingerLine refit: on near hands the fit length is what this
+                                         ///< many pixels cover, between 3.5 cm and finger_fit_length_m;
+                                         ///< 0 = always finger_fit_length_m; 0..1000.
+  double finger_tip_radius_m = 0.0075;   ///< kFingerLine taper model: the finger's radius at the tip
+                                         ///< (0 = no taper correction); [0, 0.03].
+  double finger_base_radius_m = 0.009;   ///< and at the fit's inner end, about two phalanges in; [0, 0.03].
   double max_tip_depth_jump_m = 0.05;    ///< A point more than this behind the tip's neighbourhood
                                          ///< median is background, not finger; > 0.
   /// kFingerLine: the final direction from the finger's image line and a robust depth slope along

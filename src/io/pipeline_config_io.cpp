@@ -274,6 +274,9 @@ void Visit(V& v, PointingParams& p) {
   v.Field("min_finger_points", p.min_finger_points);
   v.Field("finger_radius_m", p.finger_radius_m);
   v.Field("finger_fit_length_m", p.finger_fit_length_m);
+  v.Field("finger_fit_px", p.finger_fit_px);
+  v.Field("finger_tip_radius_m", p.finger_tip_radius_m);
+  v.Field("finger_base_radius_m", p.finger_base_radius_m);
   v.Field("max_tip_depth_jump_m", p.max_tip_depth_jump_m);
   v.Field("image_constrained", p.image_constrained);
   v.Field("image_constrained_min_deg", p.image_constrained_min_deg);
