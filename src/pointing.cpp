@@ -442,6 +442,15 @@ PointingEstimate ByFingerLine(const HandObservation& hand, const cv::Mat& depth,
   // axis. Each point goes back along its viewing ray by the local radius (tapering linearly from
   // finger_base_radius_m at the fit's inner end to finger_tip_radius_m at the tip) and the line is
   // fitted again.
+  // (At most kMaxLinePoints evenly spread points take part in the last fits: a near finger has
+  // hundreds, and a line needs far fewer.)
+  constexpr size_t kMaxLinePoints = 120;
+  if (finger.size() > kMaxLinePoints) {
+    const size_t stride = (finger.size() + kMaxLinePoints - 1) / kMaxLinePoints;
+    size_t w = 0;
+    for (size_t i = 0; i < finger.size(); i += stride) finger[w++] = finger[i];
+    finger.resize(w);
+  }
   if (params.finger_tip_radius_m > 0 && static_cast<int>(finger.size()) >= min_points) {
     double t_min = 1e300;
     for (const cv::Point3f& p : finger) t_min = std::min(t_min, (cv::Vec3d(p.x, p.y, p.z) - on_line).dot(dir));
