@@ -40,8 +40,25 @@ PointingEstimate Finish(PointingEstimate e, const CameraIntrinsics& k) {
   return e;
 }
 
-/// Median valid depth (units) of the hand's pixels in a (2 r + 1)^2 window around p.
-double MedianHandDepth(const cv::Mat& depth, const HandObservation& hand, cv::Point p, int r) {
+/// cv::fitLine (Huber) on at most `max_points` evenly spread points of `points`: a near finger has
+/// hundreds of points, and a line needs far fewer.
+cv::Vec6f FitLineSpread(const std::vector<cv::Point3f>& points, size_t max_points, int dist = cv::DIST_HUBER) {
+  cv::Vec6f line;
+  if (points.size() <= max_points) {
+    cv::fitLine(points, line, dist, 0, 0.01, 0.01);
+    return line;
+  }
+  const size_t stride = (points.size() + max_points - 1) / max_points;
+  std::vector<cv::Point3f> spread;
+  spread.reserve(max_points);
+  for (size_t i = 0; i < points.size(); i += stride) spread.push_back(points[i]);
+  cv::fitLine(spread, line, dist, 0, 0.01, 0.01);
+  return line;
+}
+
+/// Median depth (units) of the hand's pixels in a (2 r + 1)^2 window around p whose depth lies in
+/// [lo, hi] (0 = no reading, never taken).
+double MedianHandDepth(const cv::Mat& depth, const HandObservation& hand, cv::Point p, int r, uint16_t lo, uint16_t hi) {
   std::vector<uint16_t> v;
   const cv::Rect window = cv::Rect(p.x - r, p.y - r, 2 * r + 1, 2 * r + 1) & hand.bbox_px &
                           cv::Rect(0, 0, depth.cols, depth.rows);
@@ -49,7 +66,7 @@ double MedianHandDepth(const cv::Mat& depth, const HandObservation& hand, cv::Po
     const uint16_t* d = depth.ptr<uint16_t>(y);
     const uint8_t* m = hand.mask.ptr<uint8_t>(y - hand.bbox_px.y);
     for (int x = window.x; x < window.br().x; ++x) {
-      if (d[x] && m[x - hand.bbox_px.x]) v.push_back(d[x]);
+      if (d[x] && d[x] >= lo && d[x] <= hi && m[x - hand.bbox_px.x]) v.push_back(d[x]);
     }
   }
   if (v.empty()) return 0;
@@ -103,6 +120,9 @@ std::vector<std::string> PointingParams::Validate() const {
   }
   if (!(finger_fit_length_m > 0 && finger_fit_length_m <= 0.2)) {
     e.push_back("finger_fit_length_m must be in (0, 0.2] (got " + std::to_string(finger_fit_length_m) + ")");
+  }
+  if (!(hand_reach_m >= 0.05 && hand_reach_m <= 0.5)) {
+    e.push_back("hand_reach_m must be in [0.05, 0.5] (got " + std::to_string(hand_reach_m) + ")");
   }
   if (!(max_tip_depth_jump_m > 0)) {
     e.push_back("max_tip_depth_jump_m must be > 0 (got " + std::to_string(max_tip_depth_jump_m) + ")");
@@ -295,12 +315,22 @@ PointingEstimate ByFingerLine(const HandObservation& hand, const cv::Mat& depth,
   // The window reaches half a palm radius in from the tip (finger pixels, past the mixed pixels of
   // the very edge).
   const int window = std::max(2, static_cast<int>(std::lround(0.3 * r)));
+  // Only depths within hand_reach_m of the palm's count: the mask's closing and hole filling take
+  // in mixed pixels, which on a far finger are often most of its pixels and metres behind it.
+  const bool reach = hand.metric && hand.palm_center_m.z > 0;
+  const cv::Vec3d palm_m = reach ? ToVec(hand.palm_center_m) : cv::Vec3d(0, 0, 0);
+  const double reach2 = params.hand_reach_m * params.hand_reach_m;
+  const auto Units = [&](double z_m) {
+    return static_cast<uint16_t>(std::clamp(std::lround(z_m / unit), 1L, 65535L));
+  };
+  const uint16_t lo = reach ? Units(palm_m[2] - params.hand_reach_m) : 1;
+  const uint16_t hi = reach ? Units(palm_m[2] + params.hand_reach_m) : 65535;
   const cv::Point2d inward = tip + (palm - tip) * (0.5 * window / best);
   double tip_units = MedianHandDepth(
-      depth, hand, cv::Point(static_cast<int>(std::lround(inward.x)), static_cast<int>(std::lround(inward.y))), window);
+      depth, hand, cv::Point(static_cast<int>(std::lround(inward.x)), static_cast<int>(std::lround(inward.y))), window, lo, hi);
   for (double back = window; tip_units <= 0 && back <= r; back += 1) {
     const cv::Point2d q = tip + (palm - tip) * (back / best);
-    tip_units = MedianHandDepth(depth, hand, cv::Point(static_cast<int>(std::lround(q.x)), static_cast<int>(std::lround(q.y))), window);
+    tip_units = MedianHandDepth(depth, hand, cv::Point(static_cast<int>(std::lround(q.x)), static_cast<int>(std::lround(q.y))), window, lo, hi);
   }
   if (tip_units <= 0) return e;
   const double tip_z = tip_units * unit;
@@ -324,7 +354,12 @@ PointingEstimate ByFingerLine(const HandObservation& hand, const cv::Mat& depth,
     const uint8_t* m = hand.mask.ptr<uint8_t>(row - hand.bbox_px.y);
     for (int col = box.x; col < box.br().x; ++col) {
       if (m[col - hand.bbox_px.x] && d[col]) {
-        hand_points.push_back({cv::Point2d(col, row), ToVec(BackProject(k, col, row, d[col] * unit))});
+        const cv::Vec3d p = ToVec(BackProject(k, col, row, d[col] * unit));
+        if (reach) {
+          const cv::Vec3d off = p - palm_m;
+          if (off.dot(off) > reach2) continue;
+        }
+        hand_points.push_back({cv::Point2d(col, row), p});
       }
     }
   }
@@ -342,6 +377,27 @@ PointingEstimate ByFingerLine(const HandObservation& hand, const cv::Mat& depth,
     if (dp.dot(dp) > length2) continue;
     finger.emplace_back(static_cast<float>(hp.m[0]), static_cast<float>(hp.m[1]), static_cast<float>(hp.m[2]));
   }
+  // The finger's image line from its mask pixels (with depth or without: on a far finger most have
+  // none), as a direction towards the tip and a point on it; palm centre to tip for fewer than 3.
+  const auto MaskLine = [&]() -> std::pair<cv::Point2d, cv::Point2d> {
+    std::vector<cv::Point2f> finger_px;
+    for (int row = box.y; row < box.br().y; ++row) {
+      const uint8_t* m = hand.mask.ptr<uint8_t>(row - hand.bbox_px.y);
+      for (int col = box.x; col < box.br().x; ++col) {
+        if (!m[col - hand.bbox_px.x]) continue;
+        const cv::Point2d q = cv::Point2d(col, row) - palm;
+        if (q.dot(axis2) >= exclusion && std::abs(q.x * axis2.y - q.y * axis2.x) <= halfwidth) {
+          finger_px.emplace_back(static_cast<float>(col), static_cast<float>(row));
+        }
+      }
+    }
+    if (finger_px.size() < 3) return {axis2, palm};
+    cv::Vec4f l2;
+    cv::fitLine(finger_px, l2, cv::DIST_HUBER, 0, 0.01, 0.01);
+    cv::Point2d a(l2[0], l2[1]);
+    if (a.dot(axis2) < 0) a = -a;
+    return {a, cv::Point2d(l2[2], l2[3])};
+  };
   // A finger's pixel count falls with the square of its distance: the minimum is for 1 m and less.
   const int min_points =
       std::max(4, static_cast<int>(std::lround(params.min_finger_points / std::max(1.0, tip_z * tip_z))));
@@ -357,26 +413,7 @@ PointingEstimate ByFingerLine(const HandObservation& hand, const cv::Mat& depth,
       near_axis.emplace_back(static_cast<float>(hp.m[0]), static_cast<float>(hp.m[1]), static_cast<float>(hp.m[2]));
     }
     if (static_cast<int>(near_axis.size()) < 2 * min_points) return e;
-    // The image line: the finger's mask pixels (with depth or without), else palm centre to tip.
-    std::vector<cv::Point2f> finger_px;
-    for (int row = box.y; row < box.br().y; ++row) {
-      const uint8_t* m = hand.mask.ptr<uint8_t>(row - hand.bbox_px.y);
-      for (int col = box.x; col < box.br().x; ++col) {
-        if (!m[col - hand.bbox_px.x]) continue;
-        const cv::Point2d q = cv::Point2d(col, row) - palm;
-        if (q.dot(axis2) >= exclusion && std::abs(q.x * axis2.y - q.y * axis2.x) <= halfwidth) {
-          finger_px.emplace_back(static_cast<float>(col), static_cast<float>(row));
-        }
-      }
-    }
-    cv::Point2d a = axis2, p0 = palm;
-    if (finger_px.size() >= 3) {
-      cv::Vec4f l2;
-      cv::fitLine(finger_px, l2, cv::DIST_HUBER, 0, 0.01, 0.01);
-      a = cv::Point2d(l2[0], l2[1]);
-      if (a.dot(axis2) < 0) a = -a;
-      p0 = cv::Point2d(l2[2], l2[3]);
-    }
+    const auto [a, p0] = MaskLine();
     const auto d = DirectionAlongImageLine(near_axis, k, a, p0);
     if (!d) return e;
     e.direction = *d;
@@ -384,8 +421,9 @@ PointingEstimate ByFingerLine(const HandObservation& hand, const cv::Mat& depth,
     e.points_used = static_cast<int>(near_axis.size());
     return Finish(e, k);
   }
-  cv::Vec6f line;
-  cv::fitLine(finger, line, cv::DIST_HUBER, 0, 0.01, 0.01);
+  // The first fits use at most kMaxFitPoints evenly spread points, the last ones kMaxLinePoints.
+  constexpr size_t kMaxFitPoints = 200;
+  cv::Vec6f line = FitLineSpread(finger, kMaxFitPoints);
   cv::Vec3d dir = Unit(cv::Vec3d(line[0], line[1], line[2]));
   cv::Vec3d on_line(line[3], line[4], line[5]);
   // Towards the tip: the palm centre lies behind.
@@ -426,11 +464,16 @@ PointingEstimate ByFingerLine(const HandObservation& hand, const cv::Mat& depth,
       }
     }
     if (static_cast<int>(again.size()) >= min_points) {
-      cv::fitLine(again, line, cv::DIST_HUBER, 0, 0.01, 0.01);
+      // Least squares: the selection around the line has no gross outliers left, and cv::fitLine's
+      // robust fits cost many iterations each (the passes took half of the time with Huber).
+      line = FitLineSpread(again, kMaxFitPoints, cv::DIST_L2);
       const cv::Vec3d refined = Unit(cv::Vec3d(line[0], line[1], line[2]));
+      const cv::Vec3d previous = dir;
       dir = refined.dot(dir) < 0 ? -refined : refined;
       on_line = cv::Vec3d(line[3], line[4], line[5]);
       finger.swap(again);
+      // A pass that turned the line by under a degree selected what the next would select.
+      if (AngleBetweenDeg(previous, dir) < 1.0) break;
     }
   }
   // The origin: the farthest finger point along the line, projected on it.

@@ -42,9 +42,9 @@ struct PointingParams {
   int max_points = 4000;                 ///< extremity, histogram: the hand's points are subsampled to at
                                          ///< most this many (HandPoints); >= 10.
   double finger_length_m = 0.09;         ///< kFingerLine: finger points lie within this of the tip; (0, 0.3].
-  double finger_exclusion_palm_radii = 1.3;  ///< kFingerLine: and farther than this many palm radii
+  double finger_exclusion_palm_radii = 1.0;  ///< kFingerLine: and farther than this many palm radii
                                              ///< from the palm centre (the palm is not the finger); 0..5.
-  double finger_halfwidth_palm_radii = 0.45; ///< kFingerLine: and within this of the tip-to-palm
+  double finger_halfwidth_palm_radii = 0.6;  ///< kFingerLine: and within this of the tip-to-palm
                                              ///< line in the image (the neighbouring fingers are not); > 0.
   int min_finger_points = 8;             ///< kFingerLine: fewer finger points = no ray, at 1 m or
                                          ///< nearer; farther, scaled by (1 m / z)^2, at least 3; >= 3.
@@ -56,7 +56,12 @@ struct PointingParams {
                                          ///< 0 = always finger_fit_length_m; 0..1000.
   double finger_tip_radius_m = 0.0075;   ///< kFingerLine taper model: the finger's radius at the tip
                                          ///< (0 = no taper correction); [0, 0.03].
-  double finger_base_radius_m = 0.009;   ///< and at the fit's inner end, about two phalanges in; [0, 0.03].
+  double finger_base_radius_m = 0.010;   ///< and at the fit's inner end, about two phalanges in (the
+                                         ///< middle joint of an adult index finger is about 2 cm wide); [0, 0.03].
+  double hand_reach_m = 0.15;            ///< kFingerLine: mask pixels whose point lies farther than this
+                                         ///< from the palm centre in 3D are not the hand (mixed pixels
+                                         ///< the mask's closing and hole filling took in, often metres
+                                         ///< behind a far finger); [0.05, 0.5].
   double max_tip_depth_jump_m = 0.05;    ///< A point more than this behind the tip's neighbourhood
                                          ///< median is background, not finger; > 0.
   /// kFingerLine: the final direction from the finger's image line and a robust depth slope along
@@ -64,7 +69,7 @@ struct PointingParams {
   bool image_constrained = true;
   /// kFingerLine: the image-constrained direction replaces the 3D fit's only when they differ by
   /// more than this (on clean depth the 3D fit is the more exact); degrees, 0..90.
-  double image_constrained_min_deg = 6;
+  double image_constrained_min_deg = 15;
 
   std::vector<std::string> Validate() const;
 };

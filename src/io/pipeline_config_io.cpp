@@ -277,6 +277,7 @@ void Visit(V& v, PointingParams& p) {
   v.Field("finger_fit_px", p.finger_fit_px);
   v.Field("finger_tip_radius_m", p.finger_tip_radius_m);
   v.Field("finger_base_radius_m", p.finger_base_radius_m);
+  v.Field("hand_reach_m", p.hand_reach_m);
   v.Field("max_tip_depth_jump_m", p.max_tip_depth_jump_m);
   v.Field("image_constrained", p.image_constrained);
   v.Field("image_constrained_min_deg", p.image_constrained_min_deg);

@@ -39,11 +39,17 @@ struct Geometry {
   }
 };
 
+// AwayFromArm: at least this many region exits away from the arm move the candidate.
+constexpr int kMinExitsAwayFromArm = 3;
+
 struct Region {
   cv::Rect roi;
   cv::Mat mask;  // CV_8UC1 of roi's size, 255 = in
   std::optional<cv::Point2d> arm_hint;
   int exit_sectors = 0;  // of 16 directions around the candidate, those where the region leaves the ROI
+  // Exits more than 120 degrees from the arm hint's direction (around the candidate): the hand goes
+  // on beyond the region on the side away from the arm, so the candidate was on the wrist or forearm.
+  int exits_away_from_arm = 0;
 };
 
 // Person-wise candidate search data: the median-filtered depth of the person's box.
@@ -283,19 +289,26 @@ class Segmentation {
         const double a = std::atan2(row - c.px.y, pi.x - c.px.x);
         const int sector = std::clamp(int((a + CV_PI) / (2 * CV_PI) * 16), 0, 15);
         sectors[size_t(sector)] += 1;
-        exits.push_back({pi, sector, d[col] && ContinuesOutwards(pi, c.px, d[col], pid, step_tol, full)});
+        // Continuing both ways: outwards (the arm goes on) and inwards, towards the candidate (the
+        // exit is joined to the hand; a body close behind a hand has region pixels beside the
+        // fingers, from which the body goes on outwards but which a depth step parts from the hand).
+        exits.push_back({pi, sector, d[col] && ContinuesAlong(pi, c.px, d[col], pid, step_tol, full, 0.05) &&
+                                         ContinuesAlong(pi, c.px, d[col], pid, step_tol, full, -0.03)});
       }
     }
-    // The arm hint is the centre of the exits in the densest three neighbouring sectors (a forearm
-    // leaves in one direction; a mean over all exits would land between it and the fingers' mixed
-    // pixels), of the continuing exits when there are enough (a pixel or two is edge noise).
+    // The arm hint is the centre of the continuing exits in the densest three neighbouring sectors
+    // (a forearm leaves in one direction; a mean over all exits would land between it and the
+    // fingers' mixed pixels). Without enough continuing exits (a pixel or two is edge noise) there
+    // is no hint and DescribeHand decides from the mask's shape: the exits of a far hand whose
+    // forearm hides behind it are the fingers' and the body's, and a hint from them cut the finger
+    // off as the forearm (issue 7).
     const int n = static_cast<int>(exits.size());
-    int hn = 0;
-    for (const Exit& e : exits) hn += e.continues ? 1 : 0;
-    const bool only_continuing = hn >= std::max(3, n / 12);
     std::array<int, 16> counts{};
+    int hn = 0;
     for (const Exit& e : exits) {
-      if (e.continues || !only_continuing) counts[size_t(e.sector)] += 1;
+      if (!e.continues) continue;
+      counts[size_t(e.sector)] += 1;
+      ++hn;
     }
     int best_sector = -1, best_count = 0;
     for (int k = 0; k < 16; ++k) {
@@ -305,33 +318,43 @@ class Segmentation {
         best_sector = k;
       }
     }
-    if (best_sector >= 0) {
+    if (best_sector >= 0 && hn >= std::max(3, n / 12)) {
       double hx = 0, hy = 0;
       int used = 0;
       for (const Exit& e : exits) {
         const int dk = (e.sector - best_sector + 16) % 16;
-        if ((e.continues || !only_continuing) && (dk <= 1 || dk == 15)) {
+        if (e.continues && (dk <= 1 || dk == 15)) {
           hx += e.px.x;
           hy += e.px.y;
           ++used;
         }
       }
       reg.arm_hint = cv::Point2d(hx / used, hy / used);
+      const cv::Point2d arm = *reg.arm_hint - cv::Point2d(c.px);
+      const double arm_len = std::hypot(arm.x, arm.y);
+      if (arm_len > 0) {
+        for (const Exit& e : exits) {
+          const cv::Point2d q = cv::Point2d(e.px) - cv::Point2d(c.px);
+          const double q_len = std::hypot(q.x, q.y);
+          if (q_len > 0 && q.dot(arm) < -0.5 * q_len * arm_len) ++reg.exits_away_from_arm;
+        }
+      }
     }
     for (int k : sectors) reg.exit_sectors += k >= 2 ? 1 : 0;
     return reg;
   }
 
-  // Walks from `from` directly away from `centre` for 5 cm (metric; 12 % of the image height for
-  // relative depth) through the person's valid pixels: true when every step between consecutive
-  // valid samples stays under `step_tol` depth units and the walk is not broken by more than two
-  // invalid pixels in a row.
-  bool ContinuesOutwards(cv::Point from, cv::Point centre, uint16_t d_from, uint8_t pid, double step_tol,
-                         const cv::Rect& full) const {
-    const cv::Point2d dir(from.x - centre.x, from.y - centre.y);
+  // Walks from `from` directly away from `centre` for walk_m metres (negative: towards it; for
+  // relative depth 12 % of the image height per 5 cm) through the person's valid pixels: true when
+  // every step between consecutive valid samples stays under `step_tol` depth units and the walk is
+  // not broken by more than two invalid pixels in a row.
+  bool ContinuesAlong(cv::Point from, cv::Point centre, uint16_t d_from, uint8_t pid, double step_tol,
+                      const cv::Rect& full, double walk_m) const {
+    cv::Point2d dir(from.x - centre.x, from.y - centre.y);
+    if (walk_m < 0) dir = -dir;
     const double len = std::hypot(dir.x, dir.y);
     if (len < 1) return false;
-    const int steps = std::clamp(int(std::lround(s_.Pixels(0.05, 0.12, d_from))), 3, 60);
+    const int steps = std::clamp(int(std::lround(s_.Pixels(std::abs(walk_m), 0.12 * std::abs(walk_m) / 0.05, d_from))), 3, 60);
     double prev = d_from;
     int gap = 0, valid = 0;
     for (int k = 1; k <= steps; ++k) {
@@ -392,9 +415,52 @@ class Segmentation {
     return cand.point_m.y - y_top <= p_.candidates.max_below_top_m;
   }
 
+  // The nearest point of an arm held towards the camera can be the wrist: the sphere around it then
+  // holds the forearm on one side and cuts the fingers off on the other. When the region leaves its
+  // sphere on the side away from the arm hint (sphere methods, metric depth), the candidate moves
+  // from the arm towards the fingers by 40 % of the sphere radius, to the person's valid pixel
+  // nearest that point in the image within 5 cm of the candidate's depth.
+  std::optional<HandCandidate> AwayFromArm(const HandCandidate& c, const Region& reg) const {
+    const bool sphere = p_.method == SegmentMethod::kSphere || p_.method == SegmentMethod::kSphereGrow;
+    if (!sphere || !s_.metric || !reg.arm_hint || reg.exits_away_from_arm < kMinExitsAwayFromArm) return std::nullopt;
+    const cv::Point2d away = cv::Point2d(c.px) - *reg.arm_hint;
+    const double len = std::hypot(away.x, away.y);
+    if (!(len > 0)) return std::nullopt;
+    const double shift_px = s_.Pixels(0.4 * p_.sphere.radius_m, 0, c.depth_units);
+    const cv::Point2d target = cv::Point2d(c.px) + away * (shift_px / len);
+    const uint8_t pid = static_cast<uint8_t>(c.person_id);
+    const double tol = s_.Units(0.05, 5);
+    const int r = std::max(2, static_cast<int>(std::lround(0.25 * shift_px)));
+    const cv::Point t(static_cast<int>(std::lround(target.x)), static_cast<int>(std::lround(target.y)));
+    const cv::Rect window = cv::Rect(t.x - r, t.y - r, 2 * r + 1, 2 * r + 1) & cv::Rect(0, 0, depth_.cols, depth_.rows);
+    double best = 1e300;
+    std::optional<HandCandidate> out;
+    for (int y = window.y; y < window.br().y; ++y) {
+      const uint16_t* d = depth_.ptr<uint16_t>(y);
+      const uint8_t* l = labels_.ptr<uint8_t>(y);
+      for (int x = window.x; x < window.br().x; ++x) {
+        if (!d[x] || l[x] != pid || std::abs(d[x] - c.depth_units) > tol) continue;
+        const double d2 = (x - target.x) * (x - target.x) + (y - target.y) * (y - target.y);
+        if (d2 < best) {
+          best = d2;
+          HandCandidate m = c;
+          m.px = {x, y};
+          m.depth_units = d[x];
+          m.point_m = Geometry{s_}.At(x, y, d[x]);
+          out = m;
+        }
+      }
+    }
+    return out;
+  }
+
   // Cuts out, describes and checks one candidate; the rough region is returned for exclusion.
   std::optional<HandObservation> Describe(const HandCandidate& cand, Region* rough) const {
     Region reg = RegionAround(cand);
+    if (const auto moved = AwayFromArm(cand, reg)) {
+      Region again = RegionAround(*moved);
+      if (again.arm_hint) reg = std::move(again);
+    }
     AddEdgeHoles(reg);
     Fuse(reg);
     if (cv::countNonZero(reg.mask) < p_.candidates.min_hand_px) return std::nullopt;
