@@ -359,5 +359,13 @@ TEST(Pointing, Regression_7_WristCandidateMovesTowardsTheFingers) {
   EXPECT_EQ(ExpectRenderedRays(18, {109, 121}, 0.6, 1.0, 15.0), 2);
 }
 
+// Hands at 0.8 to 1.1 m whose flying pixels reach the sphere's shell in 7 to 13 of 16 directions:
+// the segmenter rejected them as torsos and took the next candidate, on the arm, whose sphere cut
+// the fingers off (rays 90 to 170 degrees off). Flying pixels no longer count as the region leaving.
+TEST(Pointing, Regression_7_FlyingPixelsDoNotMakeANearHandATorso) {
+  EXPECT_EQ(ExpectRenderedRays(17, {99, 103, 221, 257}, 0.9, 1.2, 15.0), 4);
+  EXPECT_EQ(ExpectRenderedRays(18, {62, 265}, 0.6, 1.0, 15.0), 2);
+}
+
 }  // namespace
 }  // namespace rgbdhand

@@ -123,6 +123,8 @@ struct CandidateParams {
   double max_hand_area_m2 = 0.08;    ///< Hand-like: the (wrist-cut) area at most this, m^2; > 0.
   int max_exit_sectors = 6;          ///< Hand-like: the rough region leaves its ROI (border or sphere shell)
                                      ///< in at most this many of 16 directions (a forearm: 1..3); 0..16.
+                                     ///< Only exit pixels with 2 or more region neighbours at a similar
+                                     ///< depth count (flying pixels are no surface).
   std::vector<std::string> Validate() const;
 };
 

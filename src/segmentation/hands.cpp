@@ -288,7 +288,11 @@ class Segmentation {
         const cv::Point pi(col + reg.roi.x, row);
         const double a = std::atan2(row - c.px.y, pi.x - c.px.x);
         const int sector = std::clamp(int((a + CV_PI) / (2 * CV_PI) * 16), 0, 15);
-        sectors[size_t(sector)] += 1;
+        // The torso test counts the directions in which the region's surface leaves it; a flying
+        // pixel (a lone mixed depth between a near hand and the body) is no surface. Around a hand
+        // at 1 m they reach the sphere's shell in most directions, and the hand was rejected as a
+        // torso (then the next candidate, on its arm, cut its fingers off).
+        if (SurfaceNeighbours(reg, r, col, d[col], step_tol) >= 2) sectors[size_t(sector)] += 1;
         // Continuing both ways: outwards (the arm goes on) and inwards, towards the candidate (the
         // exit is joined to the hand; a body close behind a hand has region pixels beside the
         // fingers, from which the body goes on outwards but which a depth step parts from the hand).
@@ -342,6 +346,25 @@ class Segmentation {
     }
     for (int k : sectors) reg.exit_sectors += k >= 2 ? 1 : 0;
     return reg;
+  }
+
+  // Of the 8 neighbours of region pixel (r, col) (ROI coordinates, depth d), those in the region
+  // whose depth is within step_tol of d.
+  int SurfaceNeighbours(const Region& reg, int r, int col, uint16_t d, double step_tol) const {
+    if (!d) return 0;
+    int n = 0;
+    for (int dy = -1; dy <= 1; ++dy) {
+      const int rr = r + dy;
+      if (rr < 0 || rr >= reg.mask.rows) continue;
+      const uint8_t* m = reg.mask.ptr<uint8_t>(rr);
+      const uint16_t* dn = depth_.ptr<uint16_t>(rr + reg.roi.y) + reg.roi.x;
+      for (int dx = -1; dx <= 1; ++dx) {
+        const int cc = col + dx;
+        if ((dx == 0 && dy == 0) || cc < 0 || cc >= reg.mask.cols || !m[cc] || !dn[cc]) continue;
+        if (std::abs(double(dn[cc]) - d) <= step_tol) ++n;
+      }
+    }
+    return n;
   }
 
   // Walks from `from` directly away from `centre` for walk_m metres (negative: towards it; for
