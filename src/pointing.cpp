@@ -40,21 +40,49 @@ PointingEstimate Finish(PointingEstimate e, const CameraIntrinsics& k) {
   return e;
 }
 
-/// cv::fitLine (Huber) on at most `max_points` evenly spread points of `points`: a near finger has
-/// hundreds of points, and a line needs far fewer.
-cv::Vec6f FitLineSpread(const std::vector<cv::Point3f>& points, size_t max_points, int dist = cv::DIST_HUBER) {
+/// At most `max_points` evenly spread points of `points` (a near finger has hundreds of points,
+/// and a line needs far fewer).
+void SpreadInPlace(std::vector<cv::Point3f>& points, size_t max_points) {
+  if (points.size() <= max_points) return;
+  const size_t stride = (points.size() + max_points - 1) / max_points;
+  size_t w = 0;
+  for (size_t i = 0; i < points.size(); i += stride) points[w++] = points[i];
+  points.resize(w);
+}
+
+/// cv::fitLine on at most `max_points` evenly spread points of `points`.
+cv::Vec6f FitLineSpread(const std::vector<cv::Point3f>& points, size_t max_points, int dist) {
   cv::Vec6f line;
   if (points.size() <= max_points) {
     cv::fitLine(points, line, dist, 0, 0.01, 0.01);
-    return line;
+  } else {
+    std::vector<cv::Point3f> spread = points;
+    SpreadInPlace(spread, max_points);
+    cv::fitLine(spread, line, dist, 0, 0.01, 0.01);
   }
-  const size_t stride = (points.size() + max_points - 1) / max_points;
-  std::vector<cv::Point3f> spread;
-  spread.reserve(max_points);
-  for (size_t i = 0; i < points.size(); i += stride) spread.push_back(points[i]);
-  cv::fitLine(spread, line, dist, 0, 0.01, 0.01);
   return line;
 }
+
+/// Which of a hand's points are its own: within hand_reach_m of the palm centre in 3D (metric hands;
+/// otherwise all). The mask's closing and hole filling take in mixed pixels, which on a far finger
+/// are often most of its pixels and metres behind it.
+struct HandReach {
+  bool on = false;
+  cv::Vec3d palm{0, 0, 0};
+  double radius = 0;
+  bool Contains(const cv::Vec3d& p) const {
+    const cv::Vec3d off = p - palm;
+    return !on || off.dot(off) <= radius * radius;
+  }
+  /// The reach's depth extent in depth units, [1, 65535] when off. (The fingertip's depth window
+  /// takes this slab, not the sphere: a fingertip can lie just beyond the sphere, and the tip the
+  /// ray starts from is the contour's, whatever the reach.)
+  std::pair<uint16_t, uint16_t> DepthUnits(double unit) const {
+    if (!on) return {1, 65535};
+    const auto Units = [&](double z) { return static_cast<uint16_t>(std::clamp(std::lround(z / unit), 1L, 65535L)); };
+    return {Units(palm[2] - radius), Units(palm[2] + radius)};
+  }
+};
 
 /// Median depth (units) of the hand's pixels in a (2 r + 1)^2 window around p whose depth lies in
 /// [lo, hi] (0 = no reading, never taken).
@@ -315,22 +343,16 @@ PointingEstimate ByFingerLine(const HandObservation& hand, const cv::Mat& depth,
   // The window reaches half a palm radius in from the tip (finger pixels, past the mixed pixels of
   // the very edge).
   const int window = std::max(2, static_cast<int>(std::lround(0.3 * r)));
-  // Only depths within hand_reach_m of the palm's count: the mask's closing and hole filling take
-  // in mixed pixels, which on a far finger are often most of its pixels and metres behind it.
-  const bool reach = hand.metric && hand.palm_center_m.z > 0;
-  const cv::Vec3d palm_m = reach ? ToVec(hand.palm_center_m) : cv::Vec3d(0, 0, 0);
-  const double reach2 = params.hand_reach_m * params.hand_reach_m;
-  const auto Units = [&](double z_m) {
-    return static_cast<uint16_t>(std::clamp(std::lround(z_m / unit), 1L, 65535L));
+  HandReach reach;
+  if (hand.metric && hand.palm_center_m.z > 0) reach = {true, ToVec(hand.palm_center_m), params.hand_reach_m};
+  const auto [lo, hi] = reach.DepthUnits(unit);
+  const auto Px = [](const cv::Point2d& q) {
+    return cv::Point(static_cast<int>(std::lround(q.x)), static_cast<int>(std::lround(q.y)));
   };
-  const uint16_t lo = reach ? Units(palm_m[2] - params.hand_reach_m) : 1;
-  const uint16_t hi = reach ? Units(palm_m[2] + params.hand_reach_m) : 65535;
   const cv::Point2d inward = tip + (palm - tip) * (0.5 * window / best);
-  double tip_units = MedianHandDepth(
-      depth, hand, cv::Point(static_cast<int>(std::lround(inward.x)), static_cast<int>(std::lround(inward.y))), window, lo, hi);
+  double tip_units = MedianHandDepth(depth, hand, Px(inward), window, lo, hi);
   for (double back = window; tip_units <= 0 && back <= r; back += 1) {
-    const cv::Point2d q = tip + (palm - tip) * (back / best);
-    tip_units = MedianHandDepth(depth, hand, cv::Point(static_cast<int>(std::lround(q.x)), static_cast<int>(std::lround(q.y))), window, lo, hi);
+    tip_units = MedianHandDepth(depth, hand, Px(tip + (palm - tip) * (back / best)), window, lo, hi);
   }
   if (tip_units <= 0) return e;
   const double tip_z = tip_units * unit;
@@ -355,11 +377,7 @@ PointingEstimate ByFingerLine(const HandObservation& hand, const cv::Mat& depth,
     for (int col = box.x; col < box.br().x; ++col) {
       if (m[col - hand.bbox_px.x] && d[col]) {
         const cv::Vec3d p = ToVec(BackProject(k, col, row, d[col] * unit));
-        if (reach) {
-          const cv::Vec3d off = p - palm_m;
-          if (off.dot(off) > reach2) continue;
-        }
-        hand_points.push_back({cv::Point2d(col, row), p});
+        if (reach.Contains(p)) hand_points.push_back({cv::Point2d(col, row), p});
       }
     }
   }
@@ -423,7 +441,7 @@ PointingEstimate ByFingerLine(const HandObservation& hand, const cv::Mat& depth,
   }
   // The first fits use at most kMaxFitPoints evenly spread points, the last ones kMaxLinePoints.
   constexpr size_t kMaxFitPoints = 200;
-  cv::Vec6f line = FitLineSpread(finger, kMaxFitPoints);
+  cv::Vec6f line = FitLineSpread(finger, kMaxFitPoints, cv::DIST_HUBER);
   cv::Vec3d dir = Unit(cv::Vec3d(line[0], line[1], line[2]));
   cv::Vec3d on_line(line[3], line[4], line[5]);
   // Towards the tip: the palm centre lies behind.
@@ -488,12 +506,7 @@ PointingEstimate ByFingerLine(const HandObservation& hand, const cv::Mat& depth,
   // (At most kMaxLinePoints evenly spread points take part in the last fits: a near finger has
   // hundreds, and a line needs far fewer.)
   constexpr size_t kMaxLinePoints = 120;
-  if (finger.size() > kMaxLinePoints) {
-    const size_t stride = (finger.size() + kMaxLinePoints - 1) / kMaxLinePoints;
-    size_t w = 0;
-    for (size_t i = 0; i < finger.size(); i += stride) finger[w++] = finger[i];
-    finger.resize(w);
-  }
+  SpreadInPlace(finger, kMaxLinePoints);
   if (params.finger_tip_radius_m > 0 && static_cast<int>(finger.size()) >= min_points) {
     double t_min = 1e300;
     for (const cv::Point3f& p : finger) t_min = std::min(t_min, (cv::Vec3d(p.x, p.y, p.z) - on_line).dot(dir));
