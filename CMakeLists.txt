@@ -107,6 +107,10 @@ set_source_files_properties(src/skin/detector.cpp src/skin/training.cpp PROPERTI
 # The segmentation's full-frame first pass (people, plane removal): its per-pixel loops vectorise at
 # -O3 (issue 8, throughput). Same IEEE arithmetic, so the same results.
 set_source_files_properties(src/segmentation/people.cpp PROPERTIES COMPILE_OPTIONS "-O3;-fno-trapping-math")
+# And the per-person and per-hand loops (candidate search, arm exclusion, hand shape, the RANSAC
+# plane for pointing hits), for the same reason.
+set_source_files_properties(src/segmentation/hands.cpp src/hand_shape.cpp src/pointing.cpp
+                            PROPERTIES COMPILE_OPTIONS "-O3;-fno-trapping-math")
 target_include_directories(rgbdhand PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>

@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "internal/check.h"
+#include "internal/components.h"
 #include "rgbdhand/error.h"
 
 namespace rgbdhand {
@@ -86,13 +87,14 @@ PalmCenter ErosionCenterPadded(const cv::Mat& padded, const cv::Mat& dist, doubl
     current_area = next_area;
   }
   // The largest piece left (erosion can split a hand into palm and a thick finger).
-  cv::Mat labels, stats, centroids;
-  const int n = cv::connectedComponentsWithStats(current, labels, stats, centroids, 8, CV_32S);
+  cv::Mat labels;
+  const int n = cv::connectedComponents(current, labels, 8, CV_32S);
+  const std::vector<internal::ComponentStats> stats = internal::StatsOfLabels(labels, n);
   int best = 1;
   for (int i = 2; i < n; ++i) {
-    if (stats.at<int>(i, cv::CC_STAT_AREA) > stats.at<int>(best, cv::CC_STAT_AREA)) best = i;
+    if (stats[static_cast<size_t>(i)].area > stats[static_cast<size_t>(best)].area) best = i;
   }
-  cv::Point2d centre(centroids.at<double>(best, 0), centroids.at<double>(best, 1));
+  cv::Point2d centre = stats[static_cast<size_t>(best)].Centroid();
   cv::Point pixel(static_cast<int>(std::lround(centre.x)), static_cast<int>(std::lround(centre.y)));
   if (labels.at<int>(pixel) != best) {
     // A non-convex remainder: take its pixel nearest the centroid.

@@ -586,6 +586,21 @@ std::optional<Plane> FitDominantPlane(const cv::Mat& depth, double depth_unit_m,
   // fraction is estimated to about +-2 %, plenty to rank planes), the winner on all points.
   constexpr int kScoreSample = 1024;
   const int stride = std::max(1, n / kScoreSample);
+  // The subset, copied out contiguously as three arrays (the scoring loop then reads memory in
+  // order and the compiler vectorises it; the arithmetic is the same as nn.dot(p) - d).
+  std::vector<double> sx, sy, sz;
+  sx.reserve(static_cast<size_t>(n / stride + 1));
+  sy.reserve(sx.capacity());
+  sz.reserve(sx.capacity());
+  for (int i = 0; i < n; i += stride) {
+    sx.push_back(pts[static_cast<size_t>(i)][0]);
+    sy.push_back(pts[static_cast<size_t>(i)][1]);
+    sz.push_back(pts[static_cast<size_t>(i)][2]);
+  }
+  const size_t ns = sx.size();
+  const double* X = sx.data();
+  const double* Y = sy.data();
+  const double* Z = sz.data();
   Plane best;
   best.inliers = -1;
   for (int it = 0; it < params.iterations; ++it) {
@@ -598,7 +613,19 @@ std::optional<Plane> FitDominantPlane(const cv::Mat& depth, double depth_unit_m,
     const cv::Vec3d nn = normal / len;
     const double d = nn.dot(a);
     int inliers = 0;
-    for (int i = 0; i < n; i += stride) inliers += std::abs(nn.dot(pts[static_cast<size_t>(i)]) - d) <= params.inlier_m;
+    const double n0 = nn[0], n1 = nn[1], n2 = nn[2], tol = params.inlier_m;
+    // Counted in chunks; a hypothesis that can no longer beat the best stops (it only wins with
+    // more inliers, so the plane chosen is the same as with full counts).
+    constexpr size_t kChunk = 256;
+    for (size_t i0 = 0; i0 < ns; i0 += kChunk) {
+      if (inliers + static_cast<int>(ns - i0) <= best.inliers) break;
+      const size_t i1 = std::min(ns, i0 + kChunk);
+      // Counted in a double (exact for whole numbers below 2^53, in any order), which the compiler
+      // vectorises; a double compare feeding an integer count it does not.
+      double chunk_inliers = 0;
+      for (size_t i = i0; i < i1; ++i) chunk_inliers += std::abs(n0 * X[i] + n1 * Y[i] + n2 * Z[i] - d) <= tol ? 1.0 : 0.0;
+      inliers += static_cast<int>(chunk_inliers);
+    }
     if (inliers > best.inliers) best = {nn, d, inliers};
   }
   if (best.inliers < 0) return std::nullopt;

@@ -56,6 +56,10 @@ struct Region {
 struct PersonView {
   const Person* person = nullptr;
   cv::Mat robust;  // CV_16UC1 of bbox size, robust depth (0 = invalid or not this person)
+  // The front part's components (see FrontComponents), kept for the threshold they were made
+  // with: the arm-end search and the second hand's exclusion use the same one by default.
+  mutable double front_threshold = -1;
+  mutable cv::Mat front_components;
 };
 
 class Segmentation {
@@ -89,7 +93,29 @@ class Segmentation {
     v.person = &person;
     const cv::Mat d = depth_(person.bbox_px);
     if (p_.candidates.robust_window_px > 1) {
-      cv::medianBlur(d, v.robust, p_.candidates.robust_window_px);
+      // Filtered as float: OpenCV's 5x5 median of 16-bit images takes 2.5 times as long as that of
+      // float ones (measured, 400x200: 0.98 against 0.39 ms), and 16-bit values are exact in float,
+      // so the result is the same.
+      // Only the person's own pixels keep a value, so the median is taken band by band (kBand rows)
+      // over the columns the person's mask spans in the band: each band's rectangle grown by the
+      // window's half width (inside the box), so every window the band needs lies within it and the
+      // values are those of one median over the whole box.
+      cv::Mat f;
+      d.convertTo(f, CV_32F);
+      v.robust = cv::Mat(d.size(), CV_16UC1, cv::Scalar(0));
+      const int half = p_.candidates.robust_window_px / 2;
+      constexpr int kBand = 16;
+      cv::Mat band_median;
+      for (int y0 = 0; y0 < d.rows; y0 += kBand) {
+        const int y1 = std::min(d.rows, y0 + kBand);
+        const cv::Rect span = cv::boundingRect(person.mask.rowRange(y0, y1));
+        if (span.empty()) continue;
+        const cv::Rect need(span.x, y0, span.width, y1 - y0);
+        const cv::Rect grown = cv::Rect(need.x - half, need.y - half, need.width + 2 * half, need.height + 2 * half) &
+                               cv::Rect(0, 0, d.cols, d.rows);
+        cv::medianBlur(f(grown), band_median, p_.candidates.robust_window_px);
+        band_median(need - grown.tl()).convertTo(v.robust(need), CV_16U);
+      }
     } else {
       v.robust = d.clone();
     }
@@ -97,6 +123,19 @@ class Segmentation {
     v.robust.setTo(0, ~person.mask);
     v.robust.setTo(0, d == 0);
     return v;
+  }
+
+  // 8-connected components (CV_32S, bbox size) of the person's front part: pixels whose robust
+  // depth is valid and below `threshold` units, closed with a 7x7 ellipse so that small gaps (edge
+  // holes, flying pixels) do not split a hand from its forearm.
+  const cv::Mat& FrontComponents(const PersonView& v, double threshold) const {
+    if (v.front_threshold != threshold || v.front_components.empty()) {
+      cv::Mat front = (v.robust > 0) & (v.robust < threshold);
+      cv::morphologyEx(front, front, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_ELLIPSE, {7, 7}));
+      cv::connectedComponents(front, v.front_components, 8, CV_32S);
+      v.front_threshold = threshold;
+    }
+    return v.front_components;
   }
 
   // Nearest candidate of a person. `excluded` (bbox size, may be empty) marks pixels not to use;
@@ -109,24 +148,49 @@ class Segmentation {
                                   : s_.Units(p_.candidates.min_protrusion_m, p_.candidates.min_protrusion_units);
     const double max_d = front_only ? person.depth_units - protrusion : 1e18;
     const Geometry g{s_};
-    double best = 1e300;
     cv::Point best_px(-1, -1);
-    for (int r = 0; r < v.robust.rows; ++r) {
-      const uint16_t* d = v.robust.ptr<uint16_t>(r);
-      const uint8_t* e = excluded.empty() ? nullptr : excluded.ptr<uint8_t>(r);
-      const uint8_t* sk = skin.empty() ? nullptr : skin.ptr<uint8_t>(r);
-      const int row = r + person.bbox_px.y;
-      for (int c = 0; c < v.robust.cols; ++c) {
-        if (!d[c] || d[c] > max_d || (e && e[c]) || (sk && !sk[c])) continue;
-        double key = d[c];
-        if (sk && s_.metric) {
-          // Skin: nearest by Euclidean distance in camera space.
-          const cv::Point3d q = g.At(c + person.bbox_px.x, row, d[c]);
-          key = q.dot(q);
+    if (skin.empty() || !s_.metric) {
+      // The key is the depth itself: a branch-free minimum per row (which the compiler vectorises),
+      // then the row's first pixel holding it; rows in order, so the first nearest pixel in scan
+      // order wins, as in the general loop below.
+      const int limit = max_d >= 65535.0 ? 65535 : int(std::floor(max_d));
+      const std::vector<uint8_t> none(size_t(v.robust.cols), 0), all(size_t(v.robust.cols), 255);
+      int best_d = 65536;
+      for (int r = 0; r < v.robust.rows; ++r) {
+        const uint16_t* d = v.robust.ptr<uint16_t>(r);
+        const uint8_t* e = excluded.empty() ? none.data() : excluded.ptr<uint8_t>(r);
+        const uint8_t* sk = skin.empty() ? all.data() : skin.ptr<uint8_t>(r);
+        int row_min = 65536;
+        for (int c = 0; c < v.robust.cols; ++c) {
+          const int dv = d[c];
+          const bool ok = (dv != 0) & (dv <= limit) & (e[c] == 0) & (sk[c] != 0);
+          row_min = std::min(row_min, ok ? dv : 65536);
         }
-        if (key < best) {
-          best = key;
-          best_px = {c, r};
+        if (row_min >= best_d) continue;
+        for (int c = 0; c < v.robust.cols; ++c) {
+          if (d[c] == row_min && e[c] == 0 && sk[c] != 0) {
+            best_d = row_min;
+            best_px = {c, r};
+            break;
+          }
+        }
+      }
+    } else {
+      // Skin in metric depth: nearest by Euclidean distance in camera space.
+      double best = 1e300;
+      for (int r = 0; r < v.robust.rows; ++r) {
+        const uint16_t* d = v.robust.ptr<uint16_t>(r);
+        const uint8_t* e = excluded.empty() ? nullptr : excluded.ptr<uint8_t>(r);
+        const uint8_t* sk = skin.ptr<uint8_t>(r);
+        const int row = r + person.bbox_px.y;
+        for (int c = 0; c < v.robust.cols; ++c) {
+          if (!d[c] || d[c] > max_d || (e && e[c]) || !sk[c]) continue;
+          const cv::Point3d q = g.At(c + person.bbox_px.x, row, d[c]);
+          const double key = q.dot(q);
+          if (key < best) {
+            best = key;
+            best_px = {c, r};
+          }
         }
       }
     }
@@ -508,14 +572,15 @@ class Segmentation {
     const Person& person = *v.person;
     const CandidateParams& cp = p_.candidates;
     const double prot = s_.Units(cp.second_protrusion_m, cp.min_protrusion_units);
-    cv::Mat front = (v.robust > 0) & (v.robust < person.depth_units - prot);
+    const double threshold = person.depth_units - prot;
     const cv::Point f = cand.px - person.bbox_px.tl();
-    if (!front.at<uint8_t>(f)) return;
-    cv::morphologyEx(front, front, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_ELLIPSE, {7, 7}));
-    cv::Mat cc;
-    cv::connectedComponents(front, cc, 8, CV_32S);
+    const uint16_t df = v.robust.at<uint16_t>(f);
+    if (!(df > 0 && df < threshold)) return;
+    const cv::Mat& cc = FrontComponents(v, threshold);
     const int own = cc.at<int>(f);
     if (own <= 0) return;
+    // The loops over the component visit only its box (the same pixels, in the same order).
+    const cv::Rect own_box = cv::boundingRect(cc == own);
     const Geometry g{s_};
     // Body centre: centroid of the person's pixels near its median depth.
     cv::Point3d body(0, 0, 0);
@@ -533,10 +598,10 @@ class Segmentation {
     body *= 1.0 / nb;
     double far2 = -1;
     cv::Point far_px;
-    for (int r = 0; r < v.robust.rows; ++r) {
+    for (int r = own_box.y; r < own_box.br().y; ++r) {
       const int* l = cc.ptr<int>(r);
       const uint16_t* d = v.robust.ptr<uint16_t>(r);
-      for (int c = 0; c < v.robust.cols; ++c) {
+      for (int c = own_box.x; c < own_box.br().x; ++c) {
         if (l[c] != own || !d[c]) continue;
         const cv::Point3d q = g.At(c + person.bbox_px.x, r + person.bbox_px.y, d[c]) - body;
         if (q.dot(q) > far2) {
@@ -552,10 +617,10 @@ class Segmentation {
     for (int it = 0; it < 3; ++it) {
       cv::Point3d sum(0, 0, 0);
       int n = 0;
-      for (int r = 0; r < v.robust.rows; ++r) {
+      for (int r = own_box.y; r < own_box.br().y; ++r) {
         const int* l = cc.ptr<int>(r);
         const uint16_t* d = v.robust.ptr<uint16_t>(r);
-        for (int c = 0; c < v.robust.cols; ++c) {
+        for (int c = own_box.x; c < own_box.br().x; ++c) {
           if (l[c] != own || !d[c]) continue;
           const cv::Point3d q = g.At(c + person.bbox_px.x, r + person.bbox_px.y, d[c]);
           if ((q - centre).dot(q - centre) <= R2) {
@@ -569,10 +634,10 @@ class Segmentation {
     }
     // The component pixel nearest the centre becomes the candidate.
     double best = 1e18;
-    for (int r = 0; r < v.robust.rows; ++r) {
+    for (int r = own_box.y; r < own_box.br().y; ++r) {
       const int* l = cc.ptr<int>(r);
       const uint16_t* d = v.robust.ptr<uint16_t>(r);
-      for (int c = 0; c < v.robust.cols; ++c) {
+      for (int c = own_box.x; c < own_box.br().x; ++c) {
         if (l[c] != own || !d[c]) continue;
         const cv::Point3d q = g.At(c + person.bbox_px.x, r + person.bbox_px.y, d[c]) - centre;
         if (q.dot(q) < best) {
@@ -583,6 +648,34 @@ class Segmentation {
         }
       }
     }
+  }
+
+  // The image box (in `bbox` coordinates) holding every pixel within the arm exclusion radius of
+  // the candidate: metric, the corners of the ball's x/z and y/z ranges (x/z is monotone in x and
+  // z over a box with z > 0); relative, the disc of `arm_px` pixels. The whole box when the ball
+  // reaches the camera.
+  cv::Rect ArmWindow(const HandCandidate& c, const cv::Rect& bbox, double arm_px) const {
+    const cv::Rect whole(0, 0, bbox.width, bbox.height);
+    if (!s_.metric) {
+      const int r = int(std::ceil(arm_px)) + 1;
+      return cv::Rect(c.px.x - bbox.x - r, c.px.y - bbox.y - r, 2 * r + 1, 2 * r + 1);
+    }
+    const double R = p_.candidates.arm_exclusion_m;
+    const cv::Point3d& q = c.point_m;
+    if (!(q.z - R > 1e-3)) return whole;
+    double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
+    for (double dz : {-R, R}) {
+      for (double dv : {-R, R}) {
+        x0 = std::min(x0, (q.x + dv) / (q.z + dz));
+        x1 = std::max(x1, (q.x + dv) / (q.z + dz));
+        y0 = std::min(y0, (q.y + dv) / (q.z + dz));
+        y1 = std::max(y1, (q.y + dv) / (q.z + dz));
+      }
+    }
+    const int c0 = int(std::floor(x0 * s_.k.fx + s_.k.cx)) - 1, c1 = int(std::ceil(x1 * s_.k.fx + s_.k.cx)) + 1;
+    const int r0 = int(std::floor(y0 * s_.k.fy + s_.k.cy)) - 1, r1 = int(std::ceil(y1 * s_.k.fy + s_.k.cy)) + 1;
+    const cv::Rect img(c0 - bbox.x, r0 - bbox.y, c1 - c0 + 1, r1 - r0 + 1);
+    return img & whole;
   }
 
   void HandsOfPerson(const Person& person, SegmentationResult& out) {
@@ -623,16 +716,10 @@ class Segmentation {
     cv::Mat excluded(view.robust.size(), CV_8UC1, cv::Scalar(0));
     const double protrusion = s_.Units(cp.min_protrusion_m, cp.min_protrusion_units);
     const double second_protrusion = s_.Units(cp.second_protrusion_m, cp.min_protrusion_units);
-    cv::Mat front = (view.robust > 0) & (view.robust < person.depth_units - std::min(protrusion, second_protrusion));
-    // Close small gaps (edge holes, flying pixels) so that a hand and its forearm stay one part.
-    cv::morphologyEx(front, front, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_ELLIPSE, {7, 7}));
+    // The first hand's front part (hand and forearm, small gaps closed).
+    const cv::Mat& cc = FrontComponents(view, person.depth_units - std::min(protrusion, second_protrusion));
     const cv::Point f = first->px - person.bbox_px.tl();
-    if (front.at<uint8_t>(f)) {
-      cv::Mat cc;
-      cv::connectedComponents(front, cc, 8, CV_32S);
-      const int own = cc.at<int>(f);
-      excluded.setTo(255, cc == own);
-    }
+    if (const int own = cc.at<int>(f); own > 0) excluded.setTo(255, cc == own);
     {
       // The first hand's arm: grown from it over smooth depth, within the arm radius.
       const double step = s_.Units(p_.grow.step_m, p_.grow.step_units);
@@ -640,10 +727,13 @@ class Segmentation {
       const double arm_px = cp.separation_fraction * 1.5 * s_.rows;
       const Geometry g0{s_};
       cv::Mat flood(view.robust.rows + 2, view.robust.cols + 2, CV_8UC1, cv::Scalar(1));
-      for (int r = 0; r < view.robust.rows; ++r) {
+      // Only pixels within the arm radius can join: the image box of that ball (of that disc,
+      // relative), in box coordinates; the per-pixel test below decides within it.
+      const cv::Rect win = ArmWindow(*first, person.bbox_px, arm_px) & cv::Rect(0, 0, view.robust.cols, view.robust.rows);
+      for (int r = win.y; r < win.br().y; ++r) {
         const uint16_t* d = view.robust.ptr<uint16_t>(r);
         uint8_t* m = flood.ptr<uint8_t>(r + 1) + 1;
-        for (int c = 0; c < view.robust.cols; ++c) {
+        for (int c = win.x; c < win.br().x; ++c) {
           if (!d[c]) continue;
           if (s_.metric) {
             const cv::Point3d q = g0.At(c + person.bbox_px.x, r + person.bbox_px.y, d[c]) - first->point_m;
@@ -671,11 +761,15 @@ class Segmentation {
     const Geometry g{s_};
     const double sep_px = cp.separation_fraction * s_.rows;
     const double sep2 = cp.separation_m * cp.separation_m;
+    // Pixels the second search passes over anyway (not in front by second_protrusion, the same
+    // test as Nearest's) need no mark.
+    const double max_d2 = person.depth_units - second_protrusion;
+    const int limit2 = max_d2 >= 65535.0 ? 65535 : int(std::floor(max_d2));  // d > max_d2 <=> d > limit2
     for (int r = 0; r < view.robust.rows; ++r) {
       const uint16_t* d = view.robust.ptr<uint16_t>(r);
       uint8_t* e = excluded.ptr<uint8_t>(r);
       for (int c = 0; c < view.robust.cols; ++c) {
-        if (!d[c] || e[c]) continue;
+        if (!d[c] || e[c] || d[c] > limit2) continue;
         if (s_.metric) {
           const cv::Point3d q = g.At(c + person.bbox_px.x, r + person.bbox_px.y, d[c]) - first->point_m;
           if (q.dot(q) < sep2) e[c] = 255;

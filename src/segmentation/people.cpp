@@ -10,6 +10,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "internal/components.h"
 #include "seg_internal.h"
 
 namespace rgbdhand::internal {
@@ -20,6 +21,9 @@ struct Part {
   cv::Rect bbox;
   int area = 0;
   double p05 = 0, p50 = 0, p95 = 0;  // depth percentiles, units
+  bool measured = false;  // p05, p50, p95 set
+  std::vector<int> hist;  // pixels per depth value, from depth hist_lo (for merging without a rescan)
+  int hist_lo = 0;
   bool person = false;
   bool wall = false;  // flat or wider/taller than a person: never a person, not even as a fallback
   int attach_to = -1;  // index of the part it joins
@@ -100,25 +104,100 @@ void RemovePlanes(const cv::Mat& depth, const DepthScale& s, const PlaneRemovalP
   }
   if (planes.empty()) return;
   // Every available pixel: distance = z * (a * xn + b * yn + c) + d, xn per column, yn per row.
+  // The distance is computed in float first (four lanes per vector instead of two, and no
+  // int-to-double conversion): a pixel clearly on or clearly off the plane is decided by it, and
+  // only a pixel within kBand of the tolerance is decided again in double, so the pixels removed
+  // are exactly those of the double test (the float error is below 1e-5 m at 8 m; kBand 1e-4 m).
   std::vector<double> xn(size_t(depth.cols));
-  for (int c = 0; c < depth.cols; ++c) xn[size_t(c)] = (c - s.k.cx) / s.k.fx;
-  // Branch-free (the same doubles and comparisons as a per-pixel test, so the same pixels), which
-  // the compiler vectorises: a pixel stays available unless it lies on a plane.
+  std::vector<float> xnf(size_t(depth.cols));
+  for (int c = 0; c < depth.cols; ++c) {
+    xn[size_t(c)] = (c - s.k.cx) / s.k.fx;
+    xnf[size_t(c)] = float(xn[size_t(c)]);
+  }
+  constexpr float kBand = 1e-4f;
   const double unit = s.unit_m, tol = p.inlier_m;
+  const float unit_f = float(unit), tol_lo = float(tol) - kBand, tol_hi = float(tol) + kBand;
   const double* X = xn.data();
+  const float* XF = xnf.data();
+  cv::Mat dist(depth.size(), CV_32F), on_plane;
+  std::vector<float> scale(size_t(depth.cols));
+  std::vector<int> row_unsure(size_t(depth.rows));
+  // A pixel is on some plane when its smallest distance to them is below the tolerance: one pass
+  // keeps that smallest float distance, and the pixels whose smallest distance falls in the band
+  // are decided again in double against every plane.
   for (int r = 0; r < depth.rows; ++r) {
     const uint16_t* d = depth.ptr<uint16_t>(r);
-    uint8_t* a = avail.ptr<uint8_t>(r);
     const double yn = (r - s.k.cy) / s.k.fy;
-    for (const auto& pl : planes) {
-      const double row_term = pl[1] * yn + pl[2], p0 = pl[0], p3 = pl[3];
-      for (int c = 0; c < depth.cols; ++c) {
-        const double z = d[c] * unit;
-        const bool on_plane = std::abs(z * (p0 * X[c] + row_term) + p3) < tol;
-        a[c] = on_plane ? uint8_t(0) : a[c];
+    float* ds = dist.ptr<float>(r);
+    for (size_t k = 0; k < planes.size(); ++k) {
+      const cv::Vec4d& pl = planes[k];
+      const float p0f = float(pl[0]), p3f = float(pl[3]), row_f = float(pl[1] * yn + pl[2]);
+      // Simple loops of one type each, which the compiler vectorises.
+      float* sc = scale.data();
+      for (int c = 0; c < depth.cols; ++c) sc[c] = unit_f * (p0f * XF[c] + row_f);
+      if (k == 0) {
+        for (int c = 0; c < depth.cols; ++c) ds[c] = std::fabs(float(d[c]) * sc[c] + p3f);
+      } else {
+        for (int c = 0; c < depth.cols; ++c) ds[c] = std::min(ds[c], std::fabs(float(d[c]) * sc[c] + p3f));
+      }
+    }
+    int n = 0;
+    for (int c = 0; c < depth.cols; ++c) n += int(ds[c] >= tol_lo) & int(ds[c] < tol_hi);
+    row_unsure[size_t(r)] = n;
+  }
+  cv::compare(dist, tol_lo, on_plane, cv::CMP_LT);
+  avail.setTo(0, on_plane);
+  for (int r = 0; r < depth.rows; ++r) {
+    if (!row_unsure[size_t(r)]) continue;
+    const float* ds = dist.ptr<float>(r);
+    const uint16_t* d = depth.ptr<uint16_t>(r);
+    uint8_t* a = avail.ptr<uint8_t>(r);
+    for (int c = 0; c < depth.cols; ++c) {
+      if (!(ds[c] >= tol_lo && ds[c] < tol_hi)) continue;
+      const double z = d[c] * unit;
+      for (const auto& pl : planes) {
+        const double row_term = pl[1] * ((r - s.k.cy) / s.k.fy) + pl[2];
+        if (std::abs(z * (pl[0] * X[c] + row_term) + pl[3]) < tol) a[c] = 0;
       }
     }
   }
+}
+
+// A part's 5th, 50th and 95th depth percentiles from its histogram (the same order statistics
+// nth_element would give).
+void SetPercentiles(Part& part) {
+  size_t count = 0;
+  for (int n : part.hist) count += size_t(n);
+  if (count == 0) return;
+  const auto pct = [&](double q) {
+    const size_t k = std::min(count - 1, size_t(q * double(count)));  // 0-based rank
+    size_t seen = 0;
+    for (size_t i = 0; i < part.hist.size(); ++i) {
+      seen += size_t(part.hist[i]);
+      if (seen > k) return double(part.hist_lo + int(i));
+    }
+    return double(part.hist_lo + int(part.hist.size()) - 1);
+  };
+  part.p05 = pct(0.05);
+  part.p50 = pct(0.5);
+  part.p95 = pct(0.95);
+}
+
+// b's pixels join a: a's histogram becomes the sum of both (no pass over the merged pixels).
+void MergeHistogram(Part& a, const Part& b) {
+  if (b.hist.empty()) return;
+  if (a.hist.empty()) {
+    a.hist = b.hist;
+    a.hist_lo = b.hist_lo;
+    return;
+  }
+  const int lo = std::min(a.hist_lo, b.hist_lo);
+  const int hi = std::max(a.hist_lo + int(a.hist.size()), b.hist_lo + int(b.hist.size()));
+  std::vector<int> sum(size_t(hi - lo), 0);
+  for (size_t i = 0; i < a.hist.size(); ++i) sum[size_t(a.hist_lo - lo) + i] += a.hist[i];
+  for (size_t i = 0; i < b.hist.size(); ++i) sum[size_t(b.hist_lo - lo) + i] += b.hist[i];
+  a.hist = std::move(sum);
+  a.hist_lo = lo;
 }
 
 // One person made of every pixel of `mask` (no people split, or a scene without person-sized layers).
@@ -180,12 +259,48 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
     while (lo_units + (b + 1) * bw <= d) ++b;
     layer_bin[size_t(d)] = b;
   }
+  // Region growing from each peak's densest point. The flood mask holds 1 = blocked (unavailable),
+  // k >= 2 = grown part k; floodFill never enters a non-zero mask pixel.
+  cv::Mat flood(depth.rows + 2, depth.cols + 2, CV_8UC1, cv::Scalar(1));
+  cv::Mat inner = flood(cv::Rect(1, 1, depth.cols, depth.rows));
+  inner.setTo(0, avail);
+  const int cell = pp.density_cell_px;
+  const int gr = (depth.rows + cell - 1) / cell, gc = (depth.cols + cell - 1) / cell;
+  std::vector<int> density(size_t(gr) * size_t(gc));
+  // Pixels per (density cell, layer bin) of what is not grown yet: a peak's density map is the sum
+  // of three layer bins per cell, and a grown part's pixels are taken off (instead of a full-frame
+  // pass per peak). Layer bins -1..nbins are stored at +1, the bins of a cell side by side (pixels
+  // of one cell have similar depths, so the counts they touch are near each other in memory); used
+  // when the table stays small.
+  const int nlb = nbins + 2;
+  const size_t ncell = size_t(gr) * size_t(gc);
+  const bool cell_table = size_t(nlb) * ncell <= (size_t(1) << 22);
+  std::vector<int> cell_hist;
+  // Cell of each column and of each row (no division per pixel).
+  std::vector<int> col_cell(size_t(depth.cols)), row_cell_base(size_t(depth.rows));
+  for (int c = 0; c < depth.cols; ++c) col_cell[size_t(c)] = c / cell;
+  for (int r = 0; r < depth.rows; ++r) row_cell_base[size_t(r)] = (r / cell) * gc;
+  // Layer index (layer bin + 1, or -1) of every available depth value: one lookup per pixel.
+  // (An available pixel's depth lies in [lo_units, max_d]: inRange above.)
+  std::vector<int16_t> layer_of(size_t(max_d) + 1, -1);
+  for (int d = 0; d <= max_d; ++d) {
+    const int b = layer_bin[size_t(d)];
+    layer_of[size_t(d)] = int16_t(b < -1 || b > nbins ? -1 : b + 1);
+  }
+  // One pass over the available pixels: the depth histogram and the cell table.
   std::vector<int> bins_count(size_t(nbins), 0);
+  if (cell_table) cell_hist.assign(size_t(nlb) * ncell, 0);
   for (int r = 0; r < depth.rows; ++r) {
     const uint16_t* d = depth.ptr<uint16_t>(r);
     const uint8_t* a = avail.ptr<uint8_t>(r);
-    for (int c = 0; c < depth.cols; ++c)
-      if (a[c]) ++bins_count[size_t(hist_bin[d[c]])];
+    int* base = cell_table ? cell_hist.data() + size_t(row_cell_base[size_t(r)]) * size_t(nlb) : nullptr;
+    for (int c = 0; c < depth.cols; ++c) {
+      if (!a[c]) continue;
+      ++bins_count[size_t(hist_bin[d[c]])];
+      if (!base) continue;
+      const int li = layer_of[d[c]];
+      if (li >= 0) ++base[size_t(col_cell[size_t(c)]) * size_t(nlb) + size_t(li)];
+    }
   }
   for (int i = 0; i < nbins; ++i) hist[size_t(i)] = bins_count[size_t(i)];
   std::vector<double> smooth(hist.size(), 0.0);
@@ -205,60 +320,43 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
   std::stable_sort(peaks.begin(), peaks.end(), [&](int a, int b) { return smooth[size_t(a)] > smooth[size_t(b)]; });
   if (int(peaks.size()) > pp.max_peaks) peaks.resize(size_t(pp.max_peaks));
 
-  // Region growing from each peak's densest point. The flood mask holds 1 = blocked (unavailable),
-  // k >= 2 = grown part k; floodFill never enters a non-zero mask pixel.
-  cv::Mat flood(depth.rows + 2, depth.cols + 2, CV_8UC1, cv::Scalar(1));
-  cv::Mat inner = flood(cv::Rect(1, 1, depth.cols, depth.rows));
-  inner.setTo(0, avail);
   cv::Mat depth_f;
   depth.convertTo(depth_f, CV_32F);
   const double step = s.metric ? pp.grow_step_m / s.unit_m : pp.grow_step_units;
-  const int cell = pp.density_cell_px;
-  const int gr = (depth.rows + cell - 1) / cell, gc = (depth.cols + cell - 1) / cell;
-  std::vector<int> density(size_t(gr) * size_t(gc));
-  // Pixels per (layer bin, density cell) of what is not grown yet: a peak's density map is the sum
-  // of three bins' rows, and a grown part's pixels are taken off (instead of a full-frame pass per
-  // peak). Layer bins -1..nbins are stored at +1; used when the table stays small.
-  const int nlb = nbins + 2;
-  const size_t ncell = size_t(gr) * size_t(gc);
-  const bool cell_table = size_t(nlb) * ncell <= (size_t(1) << 22);
-  std::vector<int> cell_hist;
-  // Cell of each column and of each row (no division per pixel).
-  std::vector<int> col_cell(size_t(depth.cols)), row_cell_base(size_t(depth.rows));
-  for (int c = 0; c < depth.cols; ++c) col_cell[size_t(c)] = c / cell;
-  for (int r = 0; r < depth.rows; ++r) row_cell_base[size_t(r)] = (r / cell) * gc;
-  // Layer index (layer bin + 1, or -1) of every 16-bit depth value: one lookup per pixel.
-  std::vector<int> layer_of(65536, -1);
-  for (int d = 0; d <= max_d; ++d) {
-    const int b = layer_bin[size_t(d)];
-    layer_of[size_t(d)] = b < -1 || b > nbins ? -1 : b + 1;
-  }
-  if (cell_table) {
-    cell_hist.assign(size_t(nlb) * ncell, 0);
-    for (int r = 0; r < depth.rows; ++r) {
-      const uint16_t* d = depth.ptr<uint16_t>(r);
+  // Depth percentiles of a part by counting (the same order statistics nth_element would give).
+  std::vector<int> depth_count(65536, 0);
+  // Visits the pixels of part `label` within `box` once: takes them off the cell table (when
+  // `take_off`) and measures the part's depth percentiles. False when the part has no pixel.
+  const auto account = [&](Part& part, bool take_off) {
+    size_t count = 0;
+    int dmin = 65535, dmax = 0;
+    take_off = take_off && cell_table;
+    // Locals, not part.bbox: the counts written below could alias it for the compiler.
+    const int x0 = part.bbox.x, x1 = part.bbox.br().x, y0 = part.bbox.y, y1 = part.bbox.br().y;
+    const auto label = uint8_t(part.label);
+    int* count_of = depth_count.data();
+    for (int r = y0; r < y1; ++r) {
       const uint8_t* m = inner.ptr<uint8_t>(r);
-      int* base = cell_hist.data() + row_cell_base[size_t(r)];
-      for (int c = 0; c < depth.cols; ++c) {
-        if (m[c]) continue;
-        const int li = layer_of[d[c]];
-        if (li >= 0) ++base[size_t(li) * ncell + size_t(col_cell[size_t(c)])];
-      }
-    }
-  }
-  // Takes a just-grown part (flood label `label` within `box`) off the cell table.
-  auto take_off = [&](int label, const cv::Rect& box) {
-    if (!cell_table) return;
-    for (int r = box.y; r < box.br().y; ++r) {
       const uint16_t* d = depth.ptr<uint16_t>(r);
-      const uint8_t* m = inner.ptr<uint8_t>(r);
-      int* base = cell_hist.data() + row_cell_base[size_t(r)];
-      for (int c = box.x; c < box.br().x; ++c) {
+      int* base = take_off ? cell_hist.data() + size_t(row_cell_base[size_t(r)]) * size_t(nlb) : nullptr;
+      for (int c = x0; c < x1; ++c) {
         if (m[c] != label) continue;
-        const int li = layer_of[d[c]];
-        if (li >= 0) --base[size_t(li) * ncell + size_t(col_cell[size_t(c)])];
+        const int v = d[c];
+        ++count_of[v];
+        ++count;
+        dmin = std::min(dmin, v);
+        dmax = std::max(dmax, v);
+        if (!base) continue;
+        const int li = layer_of[size_t(v)];
+        if (li >= 0) --base[size_t(col_cell[size_t(c)]) * size_t(nlb) + size_t(li)];
       }
     }
+    if (count == 0) return false;
+    part.hist.assign(depth_count.begin() + dmin, depth_count.begin() + dmax + 1);
+    part.hist_lo = dmin;
+    SetPercentiles(part);
+    std::fill(depth_count.begin() + dmin, depth_count.begin() + dmax + 1, 0);
+    return true;
   };
   std::vector<Part> parts;
   int next_label = 2;
@@ -277,10 +375,9 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
     const double dlo = lo_units + (peak - 1) * bw, dhi = lo_units + (peak + 2) * bw;
     std::fill(density.begin(), density.end(), 0);
     if (cell_table) {
-      for (int b = peak - 1; b <= peak + 1; ++b) {
-        const int* row = cell_hist.data() + size_t(b + 1) * ncell;
-        for (size_t i = 0; i < ncell; ++i) density[i] += row[i];
-      }
+      // Layer bins peak - 1 .. peak + 1, stored at peak .. peak + 2.
+      const int* t = cell_hist.data() + size_t(peak);
+      for (size_t i = 0; i < ncell; ++i, t += nlb) density[i] = t[0] + t[1] + t[2];
     } else {
       for (int r = 0; r < depth.rows; ++r) {
         const uint16_t* d = depth.ptr<uint16_t>(r);
@@ -317,39 +414,36 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
     const int label = next_label;
     const int area = cv::floodFill(depth_f, flood, seed, cv::Scalar(0), &box, cv::Scalar(step), cv::Scalar(step),
                                    4 | cv::FLOODFILL_MASK_ONLY | (label << 8));
-    take_off(label, box);
-    if (area < pp.min_part_px) {
-      // Too small to matter: keep it blocked but do not report it.
-      ++next_label;
-      continue;
-    }
-    ++next_label;
     Part part;
     part.label = label;
     part.bbox = box;
     part.area = area;
-    parts.push_back(part);
+    part.measured = account(part, true);
+    ++next_label;
+    // Too small to matter: kept blocked but not reported.
+    if (area >= pp.min_part_px) parts.push_back(part);
   }
 
   // Layers without a histogram peak of their own (an arm between the hand's and the body's
   // depths): grown from the largest pieces of what no peak reached.
   {
     cv::Mat rest = inner == 0;
-    cv::Mat cc, stats, cents;
-    const int n = cv::connectedComponentsWithStats(rest, cc, stats, cents, 8, CV_32S);
+    cv::Mat cc;
+    const int n = cv::connectedComponents(rest, cc, 8, CV_32S);
+    const std::vector<ComponentStats> pieces = StatsOfLabels(cc, n);
     std::vector<int> order(size_t(std::max(0, n - 1)));
     std::iota(order.begin(), order.end(), 1);
-    std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
-      return stats.at<int>(a, cv::CC_STAT_AREA) > stats.at<int>(b, cv::CC_STAT_AREA);
-    });
+    std::stable_sort(order.begin(), order.end(),
+                     [&](int a, int b) { return pieces[size_t(a)].area > pieces[size_t(b)].area; });
     int extra = 0;
     for (int k : order) {
-      if (extra >= 2 * pp.max_peaks || next_label > 254 || stats.at<int>(k, cv::CC_STAT_AREA) < pp.min_peak_px) break;
+      const ComponentStats& piece = pieces[size_t(k)];
+      if (extra >= 2 * pp.max_peaks || next_label > 254 || piece.area < pp.min_peak_px) break;
       // A seed: an interior pixel of the piece (its 4-neighbours in the piece, within a growing step
       // in depth), searched from the piece's middle row, so that a flying pixel at an edge does not
       // stand for the piece. A seed whose growing stays small is tried again elsewhere.
-      const int top = stats.at<int>(k, cv::CC_STAT_TOP), left = stats.at<int>(k, cv::CC_STAT_LEFT);
-      const int w = stats.at<int>(k, cv::CC_STAT_WIDTH), h = stats.at<int>(k, cv::CC_STAT_HEIGHT);
+      const int top = piece.y0, left = piece.x0;
+      const int w = piece.x1 - piece.x0 + 1, h = piece.y1 - piece.y0 + 1;
       const int mid_row = top + h / 2;
       const auto interior = [&](int r, int c) {
         if (r <= 0 || c <= 0 || r >= depth.rows - 1 || c >= depth.cols - 1) return false;
@@ -395,40 +489,9 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
   }
 
   // Part statistics and the person-size test.
-  // Depth percentiles by counting (the same order statistics nth_element would give).
-  std::vector<int> depth_count(65536, 0);
   const double img_area = double(depth.rows) * depth.cols;
-  const auto percentiles = [&](Part& part) {
-    size_t count = 0;
-    int dmin = 65535, dmax = 0;
-    for (int r = part.bbox.y; r < part.bbox.br().y; ++r) {
-      const uint8_t* m = inner.ptr<uint8_t>(r);
-      const uint16_t* d = depth.ptr<uint16_t>(r);
-      for (int c = part.bbox.x; c < part.bbox.br().x; ++c) {
-        if (m[c] != part.label) continue;
-        ++depth_count[d[c]];
-        ++count;
-        dmin = std::min(dmin, int(d[c]));
-        dmax = std::max(dmax, int(d[c]));
-      }
-    }
-    if (count == 0) return false;
-    auto pct = [&](double q) {
-      const size_t k = std::min(count - 1, size_t(q * double(count)));  // 0-based rank
-      size_t seen = 0;
-      for (int v = dmin; v <= dmax; ++v) {
-        seen += size_t(depth_count[size_t(v)]);
-        if (seen > k) return double(v);
-      }
-      return double(dmax);
-    };
-    part.p05 = pct(0.05);
-    part.p50 = pct(0.5);
-    part.p95 = pct(0.95);
-    std::fill(depth_count.begin() + dmin, depth_count.begin() + dmax + 1, 0);
-    return true;
-  };
-  for (Part& part : parts) percentiles(part);
+  for (Part& part : parts)
+    if (!part.measured) part.measured = account(part, false);
   // One person cut in two by a nearer layer across it (a forearm raised across the chest or the
   // neck separates head and shoulders from the trunk): pieces at about the same depth, one above the
   // other in the image, become one part again before the person-size test.
@@ -456,7 +519,8 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
           a.bbox |= b.bbox;
           a.area += b.area;
           b.area = 0;
-          percentiles(a);
+          MergeHistogram(a, b);
+          SetPercentiles(a);
           merged = true;
         }
       }
