@@ -1,5 +1,7 @@
 // Pointing (issue 7): one pointing hand of a synthetic Kinect v2 frame (512x424, noise on) to a
 // ray, per method, one core. Target: <= 0.2 ms per pointing hand.
+//   BM_EstimatePointing/<m>  0 extremity, 1 histogram, 2 finger (depth only), 3 finger refined in the
+//                            1920x1080 colour frame (PointingParams::color_refine)
 
 #include <benchmark/benchmark.h>
 #include <opencv2/imgproc.hpp>
@@ -40,17 +42,25 @@ const PointingScene& Scene() {
 
 void BM_EstimatePointing(benchmark::State& state) {
   const PointingScene& s = Scene();
-  const PointingParams params{.method = static_cast<PointingMethod>(state.range(0))};
-  state.SetLabel(ToString(params.method));
-  size_t i = 0;
+  const bool with_color = state.range(0) == 3;
+  const PointingParams params{.method = with_color ? PointingMethod::kFingerLine
+                                                   : static_cast<PointingMethod>(state.range(0))};
+  state.SetLabel(ToString(params.method) + (with_color ? "+colour" : ""));
+  size_t i = 0, refined = 0, n = 0;
   for (auto _ : state) {
     const RgbdFrame& f = s.frames[i];
-    benchmark::DoNotOptimize(EstimatePointing(s.hands[i], f.depth, f.depth_unit_m, f.calibration.depth, params));
+    const PointingColor color = with_color ? PointingColor{f.color, f.calibration.color, f.calibration.depth_to_color}
+                                           : PointingColor{};
+    const PointingEstimate e = EstimatePointing(s.hands[i], f.depth, f.depth_unit_m, f.calibration.depth, params, color);
+    refined += e.color_refined ? 1 : 0;
+    ++n;
+    benchmark::DoNotOptimize(e);
     i = (i + 1) % s.hands.size();
   }
   state.SetItemsProcessed(state.iterations());
+  if (with_color) state.counters["colour_refined"] = n ? double(refined) / double(n) : 0.0;
 }
-BENCHMARK(BM_EstimatePointing)->DenseRange(0, 2)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_EstimatePointing)->DenseRange(0, 3)->Unit(benchmark::kMicrosecond);
 
 void BM_FitDominantPlane(benchmark::State& state) {
   const RgbdFrame& f = Scene().frames[0];

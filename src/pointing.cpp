@@ -167,6 +167,12 @@ std::vector<std::string> PointingParams::Validate() const {
   if (!(image_constrained_min_deg >= 0 && image_constrained_min_deg <= 90)) {
     e.push_back("image_constrained_min_deg must be in [0, 90] (got " + std::to_string(image_constrained_min_deg) + ")");
   }
+  if (!(color_min_contrast >= 0 && color_min_contrast <= 1)) {
+    e.push_back("color_min_contrast must be in [0, 1] (got " + std::to_string(color_min_contrast) + ")");
+  }
+  if (!(color_max_turn_deg > 0 && color_max_turn_deg <= 90)) {
+    e.push_back("color_max_turn_deg must be in (0, 90] (got " + std::to_string(color_max_turn_deg) + ")");
+  }
   return e;
 }
 
@@ -305,11 +311,165 @@ std::optional<cv::Vec3d> DirectionAlongImageLine(const std::vector<cv::Point3f>&
   return Unit(d);
 }
 
+/// Chromaticity (g, r) / (b + g + r + 1): a surface lit brighter or darker keeps it.
+cv::Vec2f Chroma(const cv::Vec3b& v) {
+  const float sum = static_cast<float>(v[0]) + static_cast<float>(v[1]) + static_cast<float>(v[2]) + 1.0f;
+  return {static_cast<float>(v[1]) / sum, static_cast<float>(v[2]) / sum};
+}
+
+/// Per-channel median of chromaticities (reorders `v`).
+cv::Vec2f MedianChroma(std::vector<cv::Vec2f>& v) {
+  cv::Vec2f m;
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  for (int ch = 0; ch < 2; ++ch) {
+    std::nth_element(v.begin(), mid, v.end(), [ch](const cv::Vec2f& a, const cv::Vec2f& b) { return a[ch] < b[ch]; });
+    m[ch] = (*mid)[ch];
+  }
+  return m;
+}
+
+/// The ray (tip, dir: depth camera, metres) turned into the plane through the colour camera's
+/// centre and the finger's line in the colour image; nullopt where colour cannot tell.
+///  - The finger's outer `finger_fit_length_m` projected into the colour image: a segment from the
+///    base b to the tip t, L pixels long, the finger w pixels wide (kFingerWidthM).
+///  - The finger's colour: the median chromaticity at its 3D points' projections; the background's:
+///    32 samples 1.75 and 2.25 widths to either side of the outer 70 % (the curled fingers lie
+///    beside the base). Background samples of the finger's colour (skin beside it) are dropped;
+///    fewer than 5 left, or too little contrast between the two medians: nullopt.
+///  - Up to 32 sections across the outer 70 %, 1.5 widths to either side: a sample is finger when
+///    its chromaticity is nearer the finger's than any background sample's; the run of finger
+///    samples at the section's centre gives the finger's centre there, unless it reaches the end of
+///    the section or is wider than 1.6 widths (the finger merged with skin beside it: a face, the
+///    other hand). At least 5 centres spanning 0.4 L, or nullopt.
+///  - A robust 2D line through the centres; the plane through the camera centre and that line.
+std::optional<cv::Vec3d> ColorRefinedDirection(const cv::Vec3d& tip, const cv::Vec3d& dir,
+                                               const std::vector<cv::Point3f>& finger, const PointingColor& color,
+                                               const PointingParams& params) {
+  // An adult index finger's width over its outer phalanges (15 to 18 mm).
+  constexpr double kFingerWidthM = 0.016;
+  constexpr double kMinLengthPx = 8;  // shorter (a finger seen end-on): the image line is no better in colour
+  constexpr double kFrom = 0.3;       // sections and background over the outer 70 %
+  constexpr int kMaxSections = 32;
+  const CameraIntrinsics& kc = color.intrinsics;
+  const cv::Matx33d& rot = color.depth_to_color.rotation;
+  const cv::Vec3d& trans = color.depth_to_color.translation_m;
+  const cv::Vec3d tip_c = rot * tip + trans, dir_c = rot * dir;
+  const cv::Vec3d base_c = tip_c - dir_c * params.finger_fit_length_m;
+  if (!(tip_c[2] > 0 && base_c[2] > 0)) return std::nullopt;
+  const auto Project = [&](const cv::Vec3d& p) {
+    return cv::Point2d(kc.fx * p[0] / p[2] + kc.cx, kc.fy * p[1] / p[2] + kc.cy);
+  };
+  const cv::Point2d t2 = Project(tip_c), b2 = Project(base_c);
+  const double length = cv::norm(t2 - b2);
+  if (!(length >= kMinLengthPx)) return std::nullopt;
+  const cv::Point2d along = (t2 - b2) * (1.0 / length), across(-along.y, along.x);
+  const double width = kFingerWidthM * kc.fx / tip_c[2];
+  const cv::Mat& image = color.image;
+  const auto ChromaAt = [&](const cv::Point2d& q, cv::Vec2f& out) {
+    const int c = static_cast<int>(std::lround(q.x)), r = static_cast<int>(std::lround(q.y));
+    if (c < 0 || r < 0 || c >= image.cols || r >= image.rows) return false;
+    out = Chroma(image.at<cv::Vec3b>(r, c));
+    return true;
+  };
+  std::vector<cv::Vec2f> fg;
+  fg.reserve(finger.size());
+  for (const cv::Point3f& p : finger) {
+    cv::Vec2f x;
+    if (ChromaAt(Project(rot * cv::Vec3d(p.x, p.y, p.z) + trans), x)) fg.push_back(x);
+  }
+  constexpr int kBackgroundAlong = 8;
+  std::vector<cv::Vec2f> bg;
+  bg.reserve(4 * kBackgroundAlong);
+  for (int i = 0; i < kBackgroundAlong; ++i) {
+    const double a = length * (kFrom + (1 - kFrom) * (i + 0.5) / kBackgroundAlong);
+    for (const double side : {-2.25, -1.75, 1.75, 2.25}) {
+      cv::Vec2f x;
+      if (ChromaAt(b2 + along * a + across * (side * width), x)) bg.push_back(x);
+    }
+  }
+  if (fg.size() < 3) return std::nullopt;
+  const cv::Vec2f finger_chroma = MedianChroma(fg);
+  // Samples of the finger's own colour are skin beside it (a curled finger, the face), not
+  // background: as references they would leave only the pixels nearest the median as finger.
+  std::erase_if(bg, [&](const cv::Vec2f& b) { return cv::norm(b - finger_chroma) < params.color_min_contrast; });
+  if (bg.size() < 5) return std::nullopt;
+  std::vector<cv::Vec2f> bg_sorted = bg;
+  if (cv::norm(finger_chroma - MedianChroma(bg_sorted)) < params.color_min_contrast) return std::nullopt;
+  const auto IsFinger = [&](const cv::Vec2f& x) {
+    const cv::Vec2f df = x - finger_chroma;
+    const float to_finger = df.dot(df);
+    for (const cv::Vec2f& b : bg) {
+      const cv::Vec2f db = x - b;
+      if (db.dot(db) <= to_finger) return false;
+    }
+    return true;
+  };
+  const double half = 1.5 * width, max_run = 1.6 * width;
+  const double step = std::max(1.0, width / 16);  // across a section, pixels
+  const int samples = static_cast<int>(2 * half / step) + 1;
+  const int centre = samples / 2;
+  const double a_from = kFrom * length, a_to = length - 0.3 * width;
+  const double a_step = std::max(1.0, (a_to - a_from) / kMaxSections);
+  std::vector<uint8_t> is_finger(static_cast<size_t>(samples));
+  std::vector<cv::Point2f> centres;
+  centres.reserve(kMaxSections + 1);
+  for (double a = a_from; a <= a_to; a += a_step) {
+    const cv::Point2d mid = b2 + along * a;
+    for (int j = 0; j < samples; ++j) {
+      cv::Vec2f x;
+      is_finger[static_cast<size_t>(j)] = ChromaAt(mid + across * (j * step - half), x) && IsFinger(x);
+    }
+    // The run at the centre, or starting within two samples of it.
+    int seed = -1;
+    for (int dj = 0; dj <= 2 && seed < 0; ++dj) {
+      if (is_finger[static_cast<size_t>(centre + dj)]) {
+        seed = centre + dj;
+      } else if (is_finger[static_cast<size_t>(centre - dj)]) {
+        seed = centre - dj;
+      }
+    }
+    if (seed < 0) continue;
+    int lo = seed, hi = seed;
+    while (lo > 0 && is_finger[static_cast<size_t>(lo - 1)]) --lo;
+    while (hi + 1 < samples && is_finger[static_cast<size_t>(hi + 1)]) ++hi;
+    if (lo == 0 || hi == samples - 1 || (hi - lo + 1) * step > max_run) continue;
+    const cv::Point2d q = mid + across * (0.5 * (lo + hi) * step - half);
+    centres.emplace_back(static_cast<float>(q.x), static_cast<float>(q.y));
+  }
+  if (centres.size() < 5) return std::nullopt;
+  double s_min = 1e300, s_max = -1e300;
+  for (const cv::Point2f& q : centres) {
+    const double s = (cv::Point2d(q) - b2).dot(along);
+    s_min = std::min(s_min, s);
+    s_max = std::max(s_max, s);
+  }
+  if (s_max - s_min < 0.4 * length) return std::nullopt;
+  cv::Vec4f l2;
+  cv::fitLine(centres, l2, cv::DIST_HUBER, 0, 0.01, 0.01);
+  const cv::Vec3d r1((l2[2] - kc.cx) / kc.fx, (l2[3] - kc.cy) / kc.fy, 1.0);
+  const cv::Vec3d r2((l2[2] + l2[0] - kc.cx) / kc.fx, (l2[3] + l2[1] - kc.cy) / kc.fy, 1.0);
+  const cv::Vec3d normal = r1.cross(r2);
+  if (!(cv::norm(normal) > 0)) return std::nullopt;
+  const cv::Vec3d n = Unit(normal);
+  const cv::Vec3d in_plane = dir_c - n * n.dot(dir_c);
+  if (!(cv::norm(in_plane) > 0.1)) return std::nullopt;
+  const cv::Vec3d refined = Unit(rot.t() * in_plane);
+  if (AngleBetweenDeg(refined, dir) > params.color_max_turn_deg) return std::nullopt;
+  return refined;
+}
+
 PointingEstimate ByFingerLine(const HandObservation& hand, const cv::Mat& depth, double unit, const CameraIntrinsics& k,
-                              const PointingParams& params) {
+                              const PointingParams& params, const PointingColor& color) {
   PointingEstimate e;
   e.method = PointingMethod::kFingerLine;
   if (hand.contour.empty() || !(hand.palm_radius_px > 0)) return e;
+  const auto RefineByColor = [&](PointingEstimate& est, const std::vector<cv::Point3f>& points) {
+    if (!params.color_refine || color.image.empty()) return;
+    if (const auto d = ColorRefinedDirection(ToVec(est.origin_m), est.direction, points, color, params)) {
+      est.direction = *d;
+      est.color_refined = true;
+    }
+  };
   // Distances from the inscribed circle's centre (the reported palm centre is shifted towards the
   // wrist, which would make any hand look as if a finger stuck out).
   const cv::Point2d palm = hand.palm_center_dt_px;
@@ -437,6 +597,7 @@ PointingEstimate ByFingerLine(const HandObservation& hand, const cv::Mat& depth,
     e.direction = *d;
     e.origin_m = tip_3d;
     e.points_used = static_cast<int>(near_axis.size());
+    RefineByColor(e, near_axis);
     return Finish(e, k);
   }
   // The first fits use at most kMaxFitPoints evenly spread points, the last ones kMaxLinePoints.
@@ -533,20 +694,31 @@ PointingEstimate ByFingerLine(const HandObservation& hand, const cv::Mat& depth,
   }
   e.direction = dir;
   e.points_used = static_cast<int>(finger.size());
+  RefineByColor(e, finger);
   return Finish(e, k);
 }
 
 }  // namespace
 
 PointingEstimate EstimatePointing(const HandObservation& hand, const cv::Mat& depth, double depth_unit_m,
-                                  const CameraIntrinsics& k, const PointingParams& params) {
+                                  const CameraIntrinsics& k, const PointingParams& params, const PointingColor& color) {
   ThrowIfInvalid(params.Validate(), "EstimatePointing: invalid PointingParams");
   internal::RequireType(depth, CV_16UC1, "EstimatePointing", "depth");
+  if (!color.image.empty()) {
+    internal::RequireType(color.image, CV_8UC3, "EstimatePointing", "color.image");
+    if (color.image.cols != color.intrinsics.width || color.image.rows != color.intrinsics.height) {
+      throw InvalidArgument("EstimatePointing: color.image is " + internal::SizeString(color.image.size()) +
+                            " but color.intrinsics are for " +
+                            internal::SizeString({color.intrinsics.width, color.intrinsics.height}));
+    }
+    ThrowIfInvalid(color.intrinsics.Validate(), "EstimatePointing: invalid color.intrinsics");
+    ThrowIfInvalid(color.depth_to_color.Validate(), "EstimatePointing: invalid color.depth_to_color");
+  }
   PointingEstimate none;
   none.method = params.method;
   if (!(depth_unit_m > 0) || hand.mask.empty()) return none;
   RequireMetricDepth(depth, depth_unit_m, k, "EstimatePointing");
-  if (params.method == PointingMethod::kFingerLine) return ByFingerLine(hand, depth, depth_unit_m, k, params);
+  if (params.method == PointingMethod::kFingerLine) return ByFingerLine(hand, depth, depth_unit_m, k, params, color);
   return ByAxis(HandPoints(hand, {depth, depth_unit_m, k}, {.max_points = params.max_points}), params, k);
 }
 

@@ -467,7 +467,7 @@ TEST(FrameResultJson, HasTheDocumentedSchema) {
     EXPECT_EQ(h["palm_center_m"].size(), 3u);
     EXPECT_EQ(h["finger_count"].get<size_t>(), h["fingertips"].size());
     if (!h["pointing"].is_null()) {
-      for (const char* key : {"origin_m", "dir", "tip_px", "hit_m"}) EXPECT_TRUE(h["pointing"].contains(key)) << key;
+      for (const char* key : {"origin_m", "dir", "tip_px", "color_refined", "hit_m"}) EXPECT_TRUE(h["pointing"].contains(key)) << key;
     }
   }
   ASSERT_FALSE(j["people"].empty());

@@ -176,6 +176,125 @@ TEST(Pointing, FingerLineOnSyntheticPointingHands) {
   EXPECT_GE(checked, 3);
 }
 
+/// Far pointing hands (2.4 to 2.8 m: a finger two or three depth pixels wide), noise on, with their
+/// ground-truth hand masks described (so this measures the ray, not the segmentation).
+struct FarPointing {
+  std::vector<SynthFrame> frames;
+  std::vector<HandObservation> hands;
+  std::vector<cv::Vec3d> truth;
+  std::vector<size_t> frame_of;
+};
+const FarPointing& FarPointingHands() {
+  static const FarPointing far = [] {
+    FarPointing p;
+    SynthParams params;
+    params.frames = 48;
+    params.gestures = {Gesture::kPoint};
+    params.person_min_depth_m = 2.8;
+    params.person_max_depth_m = 3.0;
+    const SynthSequence seq(params, PresetCalibration(CameraPreset::kKinectV2), 13);
+    for (int i = 0; i < seq.size(); i += 2) {
+      SynthFrame f = seq.Render(i);
+      bool used = false;
+      for (const HandGroundTruth& h : f.ground_truth.hands) {
+        if (!h.pointing_ray || h.in_transition) continue;
+        const auto hand = test::DescribeTruthHand(f, h.id);
+        if (!hand) continue;
+        p.hands.push_back(*hand);
+        p.truth.push_back(h.pointing_ray->direction);
+        p.frame_of.push_back(p.frames.size());
+        used = true;
+      }
+      if (used) p.frames.push_back(std::move(f));
+    }
+    return p;
+  }();
+  return far;
+}
+
+double Median(std::vector<double> v) {
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+TEST(Pointing, ColourRefinementLowersTheErrorOfFarFingers) {
+  // At 2.4 to 2.8 m the depth camera sees a finger as a few pixels with noisy depth; the colour
+  // camera (1920x1080) sees it whole, so the image-plane part of the direction comes out better.
+  const FarPointing& far = FarPointingHands();
+  ASSERT_GE(far.hands.size(), 15u);
+  std::vector<double> depth_only, with_color;
+  int refined = 0;
+  for (size_t i = 0; i < far.hands.size(); ++i) {
+    const RgbdFrame& f = far.frames[far.frame_of[i]].frame;
+    ASSERT_TRUE(f.has_color());
+    const PointingColor color{f.color, f.calibration.color, f.calibration.depth_to_color};
+    const PointingEstimate d = EstimatePointing(far.hands[i], f.depth, f.depth_unit_m, f.calibration.depth);
+    const PointingEstimate c = EstimatePointing(far.hands[i], f.depth, f.depth_unit_m, f.calibration.depth, {}, color);
+    if (!d.found) continue;
+    ASSERT_TRUE(c.found);
+    EXPECT_FALSE(d.color_refined);
+    EXPECT_EQ(c.origin_m, d.origin_m);  // colour turns the ray, it does not move it
+    refined += c.color_refined ? 1 : 0;
+    depth_only.push_back(AngleBetweenDeg(d.direction, far.truth[i]));
+    with_color.push_back(AngleBetweenDeg(c.direction, far.truth[i]));
+  }
+  ASSERT_GE(depth_only.size(), 15u);
+  EXPECT_GE(refined, static_cast<int>(depth_only.size()) * 3 / 4);
+  // Depth only: a median of 5.2 degrees here; with colour 3.1 (measured).
+  EXPECT_LT(Median(with_color), Median(depth_only) - 0.5);
+  // Switched off: exactly the depth-only ray.
+  const RgbdFrame& f = far.frames[far.frame_of[0]].frame;
+  PointingParams off;
+  off.color_refine = false;
+  const PointingEstimate d = EstimatePointing(far.hands[0], f.depth, f.depth_unit_m, f.calibration.depth);
+  const PointingEstimate o = EstimatePointing(far.hands[0], f.depth, f.depth_unit_m, f.calibration.depth, off,
+                                              {f.color, f.calibration.color, f.calibration.depth_to_color});
+  EXPECT_EQ(o.direction, d.direction);
+  EXPECT_FALSE(o.color_refined);
+}
+
+TEST(Pointing, ColourWithoutContrastLeavesTheRayAlone) {
+  // A grey colour frame cannot tell the finger from what is behind it.
+  const FarPointing& far = FarPointingHands();
+  ASSERT_FALSE(far.hands.empty());
+  const RgbdFrame& f = far.frames[far.frame_of[0]].frame;
+  const cv::Mat grey(f.color.size(), CV_8UC3, cv::Scalar(128, 128, 128));
+  const PointingEstimate d = EstimatePointing(far.hands[0], f.depth, f.depth_unit_m, f.calibration.depth);
+  const PointingEstimate g = EstimatePointing(far.hands[0], f.depth, f.depth_unit_m, f.calibration.depth, {},
+                                              {grey, f.calibration.color, f.calibration.depth_to_color});
+  ASSERT_TRUE(d.found);
+  EXPECT_FALSE(g.color_refined);
+  EXPECT_EQ(g.direction, d.direction);
+}
+
+TEST(Pointing, ColourOfTheWrongTypeOrSizeIsAnError) {
+  const FarPointing& far = FarPointingHands();
+  ASSERT_FALSE(far.hands.empty());
+  const RgbdFrame& f = far.frames[far.frame_of[0]].frame;
+  const auto Estimate = [&](const cv::Mat& image) {
+    return EstimatePointing(far.hands[0], f.depth, f.depth_unit_m, f.calibration.depth, {},
+                            {image, f.calibration.color, f.calibration.depth_to_color});
+  };
+  try {
+    Estimate(cv::Mat(f.color.size(), CV_8UC1, cv::Scalar(0)));
+    FAIL();
+  } catch (const InvalidArgument& e) {
+    EXPECT_THAT(e.what(), HasSubstr("color.image"));
+  }
+  try {
+    Estimate(cv::Mat(540, 960, CV_8UC3, cv::Scalar(0, 0, 0)));
+    FAIL();
+  } catch (const InvalidArgument& e) {
+    EXPECT_THAT(e.what(), HasSubstr("960x540"));
+  }
+  PointingParams bad;
+  bad.color_max_turn_deg = 0;
+  EXPECT_THROW(EstimatePointing(far.hands[0], f.depth, f.depth_unit_m, f.calibration.depth, bad), InvalidArgument);
+  bad = {};
+  bad.color_min_contrast = -0.1;
+  EXPECT_THROW(EstimatePointing(far.hands[0], f.depth, f.depth_unit_m, f.calibration.depth, bad), InvalidArgument);
+}
+
 TEST(Pointing, NoFingerNoRay) {
   // A plain disc: nothing sticks out of the palm.
   RgbdCalibration calib = test::SmallCalibration();
@@ -298,11 +417,28 @@ TEST(Pointing, EvalPointingCommandReportsEveryMethod) {
 // Renders `frames` of a 300-frame pointing sequence of `seed` (Kinect v2, noise on), segments them
 // and expects every pointing hand to be found, between min_z and max_z metres away, with the finger
 // ray within max_deg of the truth. Returns the number of hands checked.
-int ExpectRenderedRays(uint64_t seed, std::initializer_list<int> frames, double min_z, double max_z, double max_deg) {
+/// A 300-frame pointing sequence as `rgbdhand synth --frames 300 --gestures point --seed S
+/// --people P --hands H` renders it (Kinect v2, noise on).
+SynthSequence PointingSequence(uint64_t seed, int people = 1, int hands_per_person = 1) {
   SynthParams params;
   params.frames = 300;
   params.gestures = {Gesture::kPoint};
-  const SynthSequence seq(params, PresetCalibration(CameraPreset::kKinectV2), seed);
+  params.people = people;
+  params.hands_per_person = hands_per_person;
+  return SynthSequence(params, PresetCalibration(CameraPreset::kKinectV2), seed);
+}
+
+/// The segmented hand whose palm centre lies within 6 cm of the true hand's (eval pointing's match).
+const HandObservation* SegmentedHandAt(const SegmentationResult& seg, const HandGroundTruth& h) {
+  const cv::Point3d truth_palm(h.palm_center_m[0], h.palm_center_m[1], h.palm_center_m[2]);
+  for (const HandObservation& s : seg.hands) {
+    if (s.metric && cv::norm(s.palm_center_m - truth_palm) < 0.06) return &s;
+  }
+  return nullptr;
+}
+
+int ExpectRenderedRays(uint64_t seed, std::initializer_list<int> frames, double min_z, double max_z, double max_deg) {
+  const SynthSequence seq = PointingSequence(seed);
   const HandSegmenter segmenter;
   int checked = 0;
   for (const int i : frames) {
@@ -310,13 +446,9 @@ int ExpectRenderedRays(uint64_t seed, std::initializer_list<int> frames, double 
     const SegmentationResult seg = segmenter.Segment(f.frame);
     for (const HandGroundTruth& h : f.ground_truth.hands) {
       if (!h.pointing_ray || h.in_transition) continue;
-      const cv::Point3d truth_palm(h.palm_center_m[0], h.palm_center_m[1], h.palm_center_m[2]);
-      EXPECT_GT(truth_palm.z, min_z) << "seed " << seed << " frame " << i;
-      EXPECT_LT(truth_palm.z, max_z) << "seed " << seed << " frame " << i;
-      const HandObservation* hand = nullptr;
-      for (const HandObservation& s : seg.hands) {
-        if (s.metric && cv::norm(s.palm_center_m - truth_palm) < 0.06) hand = &s;
-      }
+      EXPECT_GT(h.palm_center_m[2], min_z) << "seed " << seed << " frame " << i;
+      EXPECT_LT(h.palm_center_m[2], max_z) << "seed " << seed << " frame " << i;
+      const HandObservation* hand = SegmentedHandAt(seg, h);
       if (hand == nullptr) {
         ADD_FAILURE() << "seed " << seed << " frame " << i << ": no segmented hand at the true palm";
         continue;
@@ -365,6 +497,39 @@ TEST(Pointing, Regression_7_WristCandidateMovesTowardsTheFingers) {
 TEST(Pointing, Regression_7_FlyingPixelsDoNotMakeANearHandATorso) {
   EXPECT_EQ(ExpectRenderedRays(17, {99, 103, 221, 257}, 0.9, 1.2, 15.0), 4);
   EXPECT_EQ(ExpectRenderedRays(18, {62, 265}, 0.6, 1.0, 15.0), 2);
+}
+
+// Frames of `rgbdhand synth --frames 300 --gestures point --seed 21 --people 2 --hands 2`: the
+// second person (very dark skin) points with curled fingers, or the face, beside the index finger.
+// Their colour, sampled as background, left only the finger pixels nearest the finger's median
+// chromaticity as finger; the section centres zig-zagged and the refined rays were 7 to 10 degrees
+// worse than the depth-only ones (9.1 to 15.8 degrees off). Skin-coloured background samples are
+// now dropped, and a finger merged with skin beside it is not refined.
+TEST(Pointing, Regression_7_SkinBesideTheFingerIsNotBackground) {
+  const SynthSequence seq = PointingSequence(21, 2, 2);
+  const HandSegmenter segmenter;
+  int checked = 0;
+  for (const int i : {21, 117, 189, 196, 215, 228, 238}) {
+    const SynthFrame f = seq.Render(i);
+    const RgbdFrame& frame = f.frame;
+    const SegmentationResult seg = segmenter.Segment(frame);
+    const PointingColor color{frame.color, frame.calibration.color, frame.calibration.depth_to_color};
+    for (const HandGroundTruth& h : f.ground_truth.hands) {
+      if (!h.pointing_ray || h.in_transition || h.person_id != 2) continue;
+      const HandObservation* hand = SegmentedHandAt(seg, h);
+      ASSERT_NE(hand, nullptr) << "frame " << i << " hand " << h.id;
+      const PointingEstimate d = EstimatePointing(*hand, frame.depth, frame.depth_unit_m, frame.calibration.depth);
+      const PointingEstimate c =
+          EstimatePointing(*hand, frame.depth, frame.depth_unit_m, frame.calibration.depth, {}, color);
+      ASSERT_TRUE(d.found && c.found) << "frame " << i;
+      const double depth_deg = AngleBetweenDeg(d.direction, h.pointing_ray->direction);
+      const double color_deg = AngleBetweenDeg(c.direction, h.pointing_ray->direction);
+      EXPECT_LT(color_deg, depth_deg + 2.0) << "frame " << i << " hand " << h.id;
+      EXPECT_LT(color_deg, 7.0) << "frame " << i << " hand " << h.id;
+      ++checked;
+    }
+  }
+  EXPECT_EQ(checked, 12);  // both hands of the second person in five of the frames
 }
 
 }  // namespace

@@ -27,6 +27,7 @@ struct EvalPointingOptions {
   double verbose_deg = -1;  ///< < 0: off; else list every ray with a larger error.
   double match_m = 0.06;
   int every = 1;
+  bool no_color = false;  ///< Depth only: the finger method's colour refinement off.
 };
 
 /// Distance bins (the true fingertip's depth, m) of the per-distance table.
@@ -43,6 +44,7 @@ struct MethodStats {
   int rays = 0;       ///< Ground-truth rays of segmented hands.
   int found = 0;      ///< Rays the method gave.
   int end_correct = 0;  ///< Within 90 degrees of the truth (the fingertip end, not the wrist end).
+  int color_refined = 0;  ///< Rays refined in the colour frame (finger).
   std::vector<double> angle_deg;
   std::vector<double> hit1_m, hit2_m;  ///< Hit-point errors on planes 1 and 2 m along the true ray
                                        ///< (rays that meet the plane: the others point away from it).
@@ -86,7 +88,7 @@ void RunEvalPointing(const EvalPointingOptions& o, const GlobalOptions& g) {
   const HandSegmenter segmenter;
   std::vector<MethodStats> stats;
   for (PointingMethod m : methods) stats.push_back({m});
-  int gt_rays = 0, segmented = 0, frames = 0;
+  int gt_rays = 0, segmented = 0, frames = 0, color_frames = 0;
   double segment_ms = 0;
   Progress progress("eval pointing", reader.size(), !g.quiet);
   for (int i = 0; i < reader.size(); i += o.every) {
@@ -98,6 +100,11 @@ void RunEvalPointing(const EvalPointingOptions& o, const GlobalOptions& g) {
     ++frames;
     const auto t0 = std::chrono::steady_clock::now();
     const SegmentationResult seg = segmenter.Segment(frame);
+    PointingColor color;
+    if (!o.no_color && frame.has_color()) {
+      color = {frame.color, frame.calibration.color, frame.calibration.depth_to_color};
+      ++color_frames;
+    }
     segment_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     for (const HandGroundTruth& h : gt.hands) {
       if (!h.pointing_ray || h.in_transition) continue;
@@ -122,11 +129,12 @@ void RunEvalPointing(const EvalPointingOptions& o, const GlobalOptions& g) {
         ++st.rays;
         ++st.bins[bin].rays;
         const auto t1 = std::chrono::steady_clock::now();
-        const PointingEstimate e =
-            EstimatePointing(*hand, frame.depth, frame.depth_unit_m, frame.calibration.depth, {.method = st.method});
+        const PointingEstimate e = EstimatePointing(*hand, frame.depth, frame.depth_unit_m, frame.calibration.depth,
+                                                    {.method = st.method}, color);
         st.total_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1).count();
         if (!e.found) continue;
         ++st.found;
+        st.color_refined += e.color_refined ? 1 : 0;
         const double angle = AngleBetweenDeg(e.direction, h.pointing_ray->direction);
         st.angle_deg.push_back(angle);
         st.bins[bin].angle_deg.push_back(angle);
@@ -154,11 +162,13 @@ void RunEvalPointing(const EvalPointingOptions& o, const GlobalOptions& g) {
     j["frames"] = frames;
     j["ground_truth_rays"] = gt_rays;
     j["segmented"] = segmented;
+    j["color_frames"] = color_frames;
     for (const MethodStats& st : stats) {
       nlohmann::json m;
       m["method"] = ToString(st.method);
       m["rays"] = st.rays;
       m["found"] = st.found;
+      m["color_refined"] = st.color_refined;
       m["end_correct"] = st.rays ? double(st.end_correct) / st.rays : 0.0;
       m["median_angle_deg"] = Percentile(st.angle_deg, 0.5);
       m["p90_angle_deg"] = Percentile(st.angle_deg, 0.9);
@@ -193,6 +203,11 @@ void RunEvalPointing(const EvalPointingOptions& o, const GlobalOptions& g) {
   }
   std::printf("end-ok counts rays the method did not give as wrong; hit errors are medians, over the rays\n"
               "that meet it, on a plane perpendicular to the true ray at 1 m and 2 m from its origin.\n");
+  for (const MethodStats& st : stats) {
+    if (st.method != PointingMethod::kFingerLine) continue;
+    std::printf("finger: %d of %d rays refined in colour (%d of %d frames had colour%s)\n", st.color_refined, st.found,
+                color_frames, frames, o.no_color ? "; --no-color" : "");
+  }
   std::printf("\nby the fingertip's distance from the camera (end-ok, median / p90 degrees):\n%-10s", "method");
   for (size_t b = 0; b + 1 < kBinEdgesM.size(); ++b) {
     char label[32];
@@ -234,6 +249,7 @@ void AddPointingCommands(CLI::App& app, const GlobalOptions& g) {
       ->capture_default_str();
   cmd->add_option("--every", o->every, "Evaluate one frame in N")->capture_default_str();
   cmd->add_flag("--json", o->json, "Print one JSON object instead of the table");
+  cmd->add_flag("--no-color", o->no_color, "Depth only: the finger method does not refine its rays in the colour frame");
   cmd->add_option("--verbose", o->verbose_deg,
                   "List on stderr every ray whose angular error exceeds this many degrees (frame, hand, tip pixels)")
       ->check(CLI::Range(0.0, 180.0));

@@ -11,7 +11,9 @@
 ///    `histogram_bins` bins; the end at the largest difference between adjacent bins is the tip end.
 ///  - kFingerLine (ours): the pointing finger on the hand's contour (the fingertip farthest from the
 ///    palm centre, or the recognised index fingertip), a robust 3D line fit of the finger's own
-///    points, directed from the knuckle to the tip; the origin is the tip.
+///    points, directed from the knuckle to the tip; the origin is the tip. With a colour frame
+///    (PointingColor) the finger's image line is found again in colour and the ray turned into the
+///    plane through the colour camera's centre and that line.
 /// Then the ray meets a plane (RANSAC fit or given) and the depth surface (marching along the ray).
 
 #include <array>
@@ -70,8 +72,26 @@ struct PointingParams {
   /// kFingerLine: the image-constrained direction replaces the 3D fit's only when they differ by
   /// more than this (on clean depth the 3D fit is the more exact); degrees, 0..90.
   double image_constrained_min_deg = 15;
+  /// kFingerLine, when a colour frame is given (PointingColor): the finger's image line is found
+  /// again in colour, across sections of the projected finger, and the ray is turned into the plane
+  /// through the colour camera's centre and that line (depth keeps the slope towards the camera).
+  bool color_refine = true;
+  /// Distance of the finger's and the background's median chromaticity ((g, r) / (b + g + r)) below
+  /// which colour cannot tell the finger from what is behind it: no refinement; [0, 1].
+  double color_min_contrast = 0.015;
+  /// A colour refinement turning the ray by more than this is not taken (a wrong colour line); (0, 90].
+  double color_max_turn_deg = 20;
 
   std::vector<std::string> Validate() const;
+};
+
+/// The colour frame for kFingerLine's colour refinement. A finger is two or three depth pixels wide
+/// at 2.5 m and most of them have no reading; the colour camera sees it whole and, on a Kinect v2,
+/// at 2.9 times the depth camera's resolution. Empty `image`: depth only.
+struct PointingColor {
+  cv::Mat image;                 ///< CV_8UC3 BGR at `intrinsics`' size (RgbdFrame::color).
+  CameraIntrinsics intrinsics;   ///< The colour camera (RgbdCalibration::color).
+  Extrinsics depth_to_color;     ///< RgbdCalibration::depth_to_color.
 };
 
 struct PointingEstimate {
@@ -82,14 +102,18 @@ struct PointingEstimate {
   cv::Vec3d direction{0, 0, 1};   ///< Unit, from the hand towards where it points.
   cv::Point2d tip_px{0, 0};       ///< origin_m projected into the depth image.
   int points_used = 0;
+  bool color_refined = false;     ///< kFingerLine: the direction was refined in the colour frame.
 };
 
 /// Estimates a pointing ray for one hand by `params.method`. Nothing found (too few points,
 /// relative depth, no finger) is `found = false`, not an error.
 /// \param depth CV_16UC1 full depth frame of the hand; \param depth_unit_m > 0 (metric).
-/// \throws InvalidArgument on a wrong depth type or size, or invalid params.
+/// \param color optional colour frame (kFingerLine: PointingParams::color_refine).
+/// \throws InvalidArgument on a wrong depth type or size, a colour image that is not CV_8UC3 at its
+/// intrinsics' size, or invalid params.
 PointingEstimate EstimatePointing(const HandObservation& hand, const cv::Mat& depth, double depth_unit_m,
-                                  const CameraIntrinsics& k, const PointingParams& params = {});
+                                  const CameraIntrinsics& k, const PointingParams& params = {},
+                                  const PointingColor& color = PointingColor{});
 
 /// A plane n . x = d (n unit, metres).
 struct Plane {

@@ -23,6 +23,7 @@ Json PointingObject(const PointingResult& p, int m) {
   j["origin_m"] = Pt3(p.ray.origin_m, m);
   j["dir"] = Json::array({Num(p.ray.direction[0], 6), Num(p.ray.direction[1], 6), Num(p.ray.direction[2], 6)});
   j["tip_px"] = Pt(p.ray.tip_px, 2);
+  j["color_refined"] = p.ray.color_refined;
   if (p.surface_hit) {
     j["hit_m"] = Pt3(p.surface_hit->point_m, m);
   } else if (p.plane_hit_m) {

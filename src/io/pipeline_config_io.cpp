@@ -281,6 +281,9 @@ void Visit(V& v, PointingParams& p) {
   v.Field("max_tip_depth_jump_m", p.max_tip_depth_jump_m);
   v.Field("image_constrained", p.image_constrained);
   v.Field("image_constrained_min_deg", p.image_constrained_min_deg);
+  v.Field("color_refine", p.color_refine);
+  v.Field("color_min_contrast", p.color_min_contrast);
+  v.Field("color_max_turn_deg", p.color_max_turn_deg);
 }
 template <class V>
 void Visit(V& v, TrackerParams& p);  // tracking params: below, next to the tracker's own fields
