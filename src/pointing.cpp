@@ -173,6 +173,10 @@ std::vector<std::string> PointingParams::Validate() const {
   if (!(color_max_turn_deg > 0 && color_max_turn_deg <= 90)) {
     e.push_back("color_max_turn_deg must be in (0, 90] (got " + std::to_string(color_max_turn_deg) + ")");
   }
+  if (!(color_min_resolution_ratio >= 0 && color_min_resolution_ratio <= 100)) {
+    e.push_back("color_min_resolution_ratio must be in [0, 100] (got " + std::to_string(color_min_resolution_ratio) +
+                ")");
+  }
   return e;
 }
 
@@ -465,6 +469,7 @@ PointingEstimate ByFingerLine(const HandObservation& hand, const cv::Mat& depth,
   if (hand.contour.empty() || !(hand.palm_radius_px > 0)) return e;
   const auto RefineByColor = [&](PointingEstimate& est, const std::vector<cv::Point3f>& points) {
     if (!params.color_refine || color.image.empty()) return;
+    if (color.intrinsics.fx < params.color_min_resolution_ratio * k.fx) return;
     if (const auto d = ColorRefinedDirection(ToVec(est.origin_m), est.direction, points, color, params)) {
       est.direction = *d;
       est.color_refined = true;

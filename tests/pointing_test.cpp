@@ -267,6 +267,31 @@ TEST(Pointing, ColourWithoutContrastLeavesTheRayAlone) {
   EXPECT_EQ(g.direction, d.direction);
 }
 
+TEST(Pointing, ColourNoFinerThanDepthLeavesTheRayAlone) {
+  // The Kinect v2's colour at 768x432 sees 1.18 times finer than its depth camera: below
+  // color_min_resolution_ratio (1.4), where colour lines measured worse than the depth rays
+  // (docs/pointing.md). With the gate at 0 the same frame is refined.
+  const FarPointing& far = FarPointingHands();
+  ASSERT_FALSE(far.hands.empty());
+  int refined_without_gate = 0;
+  for (size_t i = 0; i < far.hands.size(); ++i) {
+    const RgbdFrame& f = far.frames[far.frame_of[i]].frame;
+    const CameraIntrinsics small_k = ScaleIntrinsics(f.calibration.color, {768, 432});
+    cv::Mat small;
+    cv::resize(f.color, small, {768, 432}, 0, 0, cv::INTER_AREA);
+    const PointingColor color{small, small_k, f.calibration.depth_to_color};
+    const PointingEstimate d = EstimatePointing(far.hands[i], f.depth, f.depth_unit_m, f.calibration.depth);
+    const PointingEstimate c = EstimatePointing(far.hands[i], f.depth, f.depth_unit_m, f.calibration.depth, {}, color);
+    EXPECT_FALSE(c.color_refined);
+    EXPECT_EQ(c.direction, d.direction);
+    PointingParams no_gate;
+    no_gate.color_min_resolution_ratio = 0;
+    refined_without_gate +=
+        EstimatePointing(far.hands[i], f.depth, f.depth_unit_m, f.calibration.depth, no_gate, color).color_refined;
+  }
+  EXPECT_GT(refined_without_gate, 0);
+}
+
 TEST(Pointing, ColourOfTheWrongTypeOrSizeIsAnError) {
   const FarPointing& far = FarPointingHands();
   ASSERT_FALSE(far.hands.empty());
@@ -292,6 +317,9 @@ TEST(Pointing, ColourOfTheWrongTypeOrSizeIsAnError) {
   EXPECT_THROW(EstimatePointing(far.hands[0], f.depth, f.depth_unit_m, f.calibration.depth, bad), InvalidArgument);
   bad = {};
   bad.color_min_contrast = -0.1;
+  EXPECT_THROW(EstimatePointing(far.hands[0], f.depth, f.depth_unit_m, f.calibration.depth, bad), InvalidArgument);
+  bad = {};
+  bad.color_min_resolution_ratio = std::nan("");
   EXPECT_THROW(EstimatePointing(far.hands[0], f.depth, f.depth_unit_m, f.calibration.depth, bad), InvalidArgument);
 }
 

@@ -81,6 +81,10 @@ struct PointingParams {
   double color_min_contrast = 0.015;
   /// A colour refinement turning the ray by more than this is not taken (a wrong colour line); (0, 90].
   double color_max_turn_deg = 20;
+  /// Refine only when the colour camera sees finer than the depth camera by this factor (colour fx
+  /// over depth fx: Kinect v2 2.96, its colour at 960x540 1.48, Kinect v1 0.89). Where it does not,
+  /// the depth mask's own image line is as good and the colour line only adds its errors; [0, 100].
+  double color_min_resolution_ratio = 1.4;
 
   std::vector<std::string> Validate() const;
 };

@@ -284,6 +284,7 @@ void Visit(V& v, PointingParams& p) {
   v.Field("color_refine", p.color_refine);
   v.Field("color_min_contrast", p.color_min_contrast);
   v.Field("color_max_turn_deg", p.color_max_turn_deg);
+  v.Field("color_min_resolution_ratio", p.color_min_resolution_ratio);
 }
 template <class V>
 void Visit(V& v, TrackerParams& p);  // tracking params: below, next to the tracker's own fields
