@@ -72,20 +72,48 @@ PalmCenter MaxOfDistance(const cv::Mat& dist, double plateau = 1.0) {
 
 PalmCenter ErosionCenterPadded(const cv::Mat& padded, const cv::Mat& dist, double stop_fraction) {
   PalmCenter out;
-  const int area = cv::countNonZero(padded);
+  // Eroding k times with the 3x3 cross leaves exactly the pixels whose city-block (L1) distance to
+  // the background exceeds k (k crosses add up to the L1 ball of radius k; the padding is
+  // background), so one exact L1 distance transform gives the area after every erosion at once,
+  // instead of one cv::erode and one count per step. 8-bit distances are exact while they cannot
+  // reach 255 (an L1 distance inside the mask is at most half its smaller side).
+  cv::Mat l1;
+  const bool small = std::min(padded.rows, padded.cols) < 2 * 255;
+  cv::distanceTransform(padded, l1, cv::DIST_L1, 3, small ? CV_8U : CV_32F);
+  if (!small) l1.convertTo(l1, CV_32S);
+  double max_value = 0;
+  cv::minMaxLoc(l1, nullptr, &max_value);
+  // at_least[v]: pixels with distance >= v.
+  std::vector<int> at_least(static_cast<size_t>(max_value) + 2, 0);
+  const auto Count = [&]<class T>(T) {
+    for (int r = 0; r < l1.rows; ++r) {
+      const T* d = l1.ptr<T>(r);
+      for (int c = 0; c < l1.cols; ++c) ++at_least[static_cast<size_t>(d[c])];
+    }
+  };
+  if (small) {
+    Count(uint8_t{});
+  } else {
+    Count(int{});
+  }
+  for (size_t v = at_least.size() - 1; v-- > 0;) at_least[v] += at_least[v + 1];
+  const auto AreaAfter = [&](int erosions) {  // pixels left after `erosions` erosions
+    const size_t v = static_cast<size_t>(erosions) + 1;
+    return v < at_least.size() ? at_least[v] : 0;
+  };
+  const int area = AreaAfter(0);
   if (area == 0) return out;
-  const cv::Mat kernel = cv::getStructuringElement(cv::MORPH_CROSS, cv::Size(3, 3));
-  cv::Mat current = padded.clone();
-  cv::Mat next;
   const double stop_area = stop_fraction * area;
+  int erosions = 0;
   int current_area = area;
   while (current_area > stop_area) {
-    cv::erode(current, next, kernel);
-    const int next_area = cv::countNonZero(next);
+    const int next_area = AreaAfter(erosions + 1);
     if (next_area == 0) break;
-    std::swap(current, next);
+    ++erosions;
     current_area = next_area;
   }
+  cv::Mat current;
+  cv::compare(l1, erosions, current, cv::CMP_GT);
   // The largest piece left (erosion can split a hand into palm and a thick finger).
   cv::Mat labels;
   const int n = cv::connectedComponents(current, labels, 8, CV_32S);

@@ -101,6 +101,68 @@ TEST(HandShape, PalmCentresOfADiscAreItsCentre) {
   EXPECT_FALSE(PalmCenterByDistanceTransform(cv::Mat(10, 10, CV_8UC1, cv::Scalar(0))).found);
 }
 
+/// The erosion palm centre as the paper describes it, literally: erode with a 3x3 cross until the
+/// area left is at most `stop_fraction` of the mask's (or the next erosion would empty it), then
+/// the centroid of the largest piece left (its pixel nearest the centroid when outside it).
+cv::Point2d ErosionCentreByIteratedErosion(const cv::Mat& mask, double stop_fraction) {
+  cv::Mat current;
+  cv::copyMakeBorder(mask, current, 1, 1, 1, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+  const cv::Mat kernel = cv::getStructuringElement(cv::MORPH_CROSS, cv::Size(3, 3));
+  const int area = cv::countNonZero(current);
+  int current_area = area;
+  while (current_area > stop_fraction * area) {
+    cv::Mat next;
+    cv::erode(current, next, kernel);
+    const int next_area = cv::countNonZero(next);
+    if (next_area == 0) break;
+    current = next;
+    current_area = next_area;
+  }
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(current, labels, stats, centroids, 8, CV_32S);
+  int best = 1;
+  for (int i = 2; i < n; ++i) {
+    if (stats.at<int>(i, cv::CC_STAT_AREA) > stats.at<int>(best, cv::CC_STAT_AREA)) best = i;
+  }
+  cv::Point2d c(centroids.at<double>(best, 0), centroids.at<double>(best, 1));
+  cv::Point pixel(static_cast<int>(std::lround(c.x)), static_cast<int>(std::lround(c.y)));
+  if (labels.at<int>(pixel) != best) {
+    double best_e = 1e300;
+    for (int r = 0; r < labels.rows; ++r) {
+      for (int col = 0; col < labels.cols; ++col) {
+        const double e = (col - c.x) * (col - c.x) + (r - c.y) * (r - c.y);
+        if (labels.at<int>(r, col) == best && e < best_e) best_e = e, pixel = {col, r};
+      }
+    }
+    c = pixel;
+  }
+  return c - cv::Point2d(1, 1);
+}
+
+TEST(HandShape, ErosionPalmCentreIsTheIteratedCrossErosionExactly) {
+  // PalmCenterByErosion reads every erosion's area off one L1 distance transform; it must give the
+  // literal iteration's centre on shapes that split, hold holes and reach the border, and on a
+  // mask too large for 8-bit distances.
+  cv::RNG rng(5);
+  for (int trial = 0; trial < 40; ++trial) {
+    const bool large = trial >= 37;
+    const cv::Size size = large ? cv::Size(620, 560) : cv::Size(rng.uniform(20, 120), rng.uniform(20, 120));
+    cv::Mat m(size, CV_8UC1, cv::Scalar(0));
+    for (int k = rng.uniform(1, 6); k-- > 0;) {
+      const cv::Point c(rng.uniform(0, size.width), rng.uniform(0, size.height));
+      const cv::Size axes(rng.uniform(2, size.width / 2 + 3), rng.uniform(2, size.height / 2 + 3));
+      cv::ellipse(m, c, axes, rng.uniform(0.0, 180.0), 0, 360, cv::Scalar(k % 4 == 3 ? 0 : 255), cv::FILLED);
+    }
+    if (cv::countNonZero(m) == 0) continue;
+    const double stop = trial % 3 == 0 ? 0.05 : rng.uniform(0.01, 0.6);
+    const PalmCenter got = PalmCenterByErosion(m, stop);
+    ASSERT_TRUE(got.found) << "trial " << trial;
+    const cv::Point2d want = ErosionCentreByIteratedErosion(m, stop);
+    EXPECT_NEAR(got.px.x, want.x, 1e-9) << "trial " << trial;
+    EXPECT_NEAR(got.px.y, want.y, 1e-9) << "trial " << trial;
+  }
+}
+
 TEST(HandShape, PalmCentreOfAHandIsInThePalmNotOnTheFingers) {
   const cv::Mat m = DesignedHand({160, 140}, {80, 70}, 22, 5, 139);
   for (const PalmCenter& p : {PalmCenterByDistanceTransform(m), PalmCenterByErosion(m)}) {
