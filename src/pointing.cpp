@@ -635,6 +635,7 @@ PointingEstimate ByFingerLine(const HandObservation& hand, const cv::Mat& depth,
     }
     return t_tip;
   };
+  bool refitted = false;  // `finger` is a refit's selection around the line (no gross outliers)
   for (int pass = 0; pass < 2; ++pass) {
     const double t_tip = TipAlong(on_line, dir);
     std::vector<cv::Point3f> again;
@@ -656,6 +657,7 @@ PointingEstimate ByFingerLine(const HandObservation& hand, const cv::Mat& depth,
       dir = refined.dot(dir) < 0 ? -refined : refined;
       on_line = cv::Vec3d(line[3], line[4], line[5]);
       finger.swap(again);
+      refitted = true;
       // A pass that turned the line by under a degree selected what the next would select.
       if (AngleBetweenDeg(previous, dir) < 1.0) break;
     }
@@ -684,7 +686,8 @@ PointingEstimate ByFingerLine(const HandObservation& hand, const cv::Mat& depth,
       const cv::Vec3d back = q + radius * Unit(q);
       p = cv::Point3f(static_cast<float>(back[0]), static_cast<float>(back[1]), static_cast<float>(back[2]));
     }
-    cv::fitLine(finger, line, cv::DIST_HUBER, 0, 0.01, 0.01);
+    // Least squares on a refit's selection (as the refits), Huber on the first fit's.
+    cv::fitLine(finger, line, refitted ? cv::DIST_L2 : cv::DIST_HUBER, 0, 0.01, 0.01);
     const cv::Vec3d refined = Unit(cv::Vec3d(line[0], line[1], line[2]));
     dir = refined.dot(dir) < 0 ? -refined : refined;
   }
