@@ -708,6 +708,15 @@ PointingEstimate ByFingerLine(const HandObservation& hand, const cv::Mat& depth,
 
 }  // namespace
 
+PointingColor PointingColorOf(const RgbdFrame& frame) {
+  const CameraIntrinsics& kc = frame.calibration.color;
+  if (!frame.has_color() || frame.color.type() != CV_8UC3 || frame.color.cols != kc.width ||
+      frame.color.rows != kc.height) {
+    return {};
+  }
+  return {frame.color, kc, frame.calibration.depth_to_color};
+}
+
 PointingEstimate EstimatePointing(const HandObservation& hand, const cv::Mat& depth, double depth_unit_m,
                                   const CameraIntrinsics& k, const PointingParams& params, const PointingColor& color) {
   ThrowIfInvalid(params.Validate(), "EstimatePointing: invalid PointingParams");

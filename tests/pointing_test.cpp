@@ -312,6 +312,14 @@ TEST(Pointing, ColourOfTheWrongTypeOrSizeIsAnError) {
   } catch (const InvalidArgument& e) {
     EXPECT_THAT(e.what(), HasSubstr("960x540"));
   }
+  // The pipeline and eval pointing take a frame's colour only where EstimatePointing accepts it.
+  EXPECT_FALSE(PointingColorOf(f).image.empty());
+  RgbdFrame resized = f;
+  cv::resize(f.color, resized.color, {960, 540});
+  EXPECT_TRUE(PointingColorOf(resized).image.empty());
+  RgbdFrame grey = f;
+  cv::cvtColor(f.color, grey.color, cv::COLOR_BGR2GRAY);
+  EXPECT_TRUE(PointingColorOf(grey).image.empty());
   PointingParams bad;
   bad.color_max_turn_deg = 0;
   EXPECT_THROW(EstimatePointing(far.hands[0], f.depth, f.depth_unit_m, f.calibration.depth, bad), InvalidArgument);

@@ -100,12 +100,10 @@ void RunEvalPointing(const EvalPointingOptions& o, const GlobalOptions& g) {
     ++frames;
     const auto t0 = std::chrono::steady_clock::now();
     const SegmentationResult seg = segmenter.Segment(frame);
-    PointingColor color;
-    if (!o.no_color && frame.has_color()) {
-      color = {frame.color, frame.calibration.color, frame.calibration.depth_to_color};
-      ++color_frames;
-    }
     segment_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    // As `run` does: colour of another size than the calibration's is not used.
+    const PointingColor color = o.no_color ? PointingColor{} : PointingColorOf(frame);
+    if (!color.image.empty()) ++color_frames;
     for (const HandGroundTruth& h : gt.hands) {
       if (!h.pointing_ray || h.in_transition) continue;
       ++gt_rays;

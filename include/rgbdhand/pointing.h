@@ -26,6 +26,7 @@
 #include <opencv2/core.hpp>
 
 #include "rgbdhand/camera.h"
+#include "rgbdhand/frame.h"
 #include "rgbdhand/hand.h"
 #include "rgbdhand/hand_features.h"  // PrincipalAxes, HandPoints
 
@@ -97,6 +98,10 @@ struct PointingColor {
   CameraIntrinsics intrinsics;   ///< The colour camera (RgbdCalibration::color).
   Extrinsics depth_to_color;     ///< RgbdCalibration::depth_to_color.
 };
+
+/// The frame's colour for the refinement: empty (depth only) when the frame has no colour, or colour
+/// that is not CV_8UC3 at its calibration's colour size (EstimatePointing would reject it).
+PointingColor PointingColorOf(const RgbdFrame& frame);
 
 struct PointingEstimate {
   bool found = false;

@@ -367,13 +367,8 @@ FrameResult Pipeline::Analyze(const RgbdFrame& input) const {
   if (cfg.pointing.enabled && metric) {
     const auto t0 = Clock::now();
     cv::Mat hand_labels;  // built lazily: the plane fit and the ray march ignore the hands
-    // The colour frame refines the finger's direction (PointingParams::color_refine), when it is
-    // the size its calibration says.
-    PointingColor pointing_color;
-    if (frame.has_color() && frame.color.type() == CV_8UC3 && frame.color.cols == frame.calibration.color.width &&
-        frame.color.rows == frame.calibration.color.height) {
-      pointing_color = {frame.color, frame.calibration.color, frame.calibration.depth_to_color};
-    }
+    // The colour frame refines the finger's direction (PointingParams::color_refine).
+    const PointingColor pointing_color = PointingColorOf(frame);
     cv::Mat regions;
     bool plane_tried = false;
     for (HandResult& hr : result.hands) {
