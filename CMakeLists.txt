@@ -79,6 +79,7 @@ add_library(rgbdhand
   # segmentation: src/segmentation/*.cpp files, one per line (issue 5)
   src/segmentation/segmentation.cpp
   src/segmentation/people.cpp
+  src/internal/kernels.cpp
   src/segmentation/hands.cpp
   # pointing: pointing rays, planes, hand states (issue 7)
   src/pointing.cpp
@@ -106,7 +107,7 @@ set_source_files_properties(src/registration.cpp src/depth.cpp PROPERTIES COMPIL
 set_source_files_properties(src/skin/detector.cpp src/skin/training.cpp PROPERTIES COMPILE_OPTIONS "-O3")  # skin (issue 4)
 # The segmentation's full-frame first pass (people, plane removal): its per-pixel loops vectorise at
 # -O3 (issue 8, throughput). Same IEEE arithmetic, so the same results.
-set_source_files_properties(src/segmentation/people.cpp PROPERTIES COMPILE_OPTIONS "-O3;-fno-trapping-math")
+set_source_files_properties(src/segmentation/people.cpp src/internal/kernels.cpp PROPERTIES COMPILE_OPTIONS "-O3;-fno-trapping-math")
 # And the per-person and per-hand loops (candidate search, arm exclusion, hand shape, the RANSAC
 # plane for pointing hits), for the same reason.
 set_source_files_properties(src/segmentation/hands.cpp src/hand_shape.cpp src/pointing.cpp

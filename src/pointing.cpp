@@ -7,6 +7,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "internal/check.h"
+#include "internal/kernels.h"
 #include "rgbdhand/error.h"
 
 namespace rgbdhand {
@@ -759,32 +760,40 @@ std::optional<Plane> FitDominantPlane(const cv::Mat& depth, double depth_unit_m,
     internal::RequireType(exclude, CV_8UC1, "FitDominantPlane", "exclude");
     internal::RequireSize(exclude, depth.size(), "FitDominantPlane", "exclude", "depth");
   }
-  std::vector<cv::Vec3d> pts;
-  pts.reserve(static_cast<size_t>((depth.rows / params.sample_step_px + 1) * (depth.cols / params.sample_step_px + 1)));
+  // The sampled points as three arrays (structure of arrays): the RANSAC scoring and the inlier
+  // passes below are then plain loops over memory in order, which the kernels vectorise.
+  std::vector<double> px, py, pz;
+  const size_t cap = static_cast<size_t>((depth.rows / params.sample_step_px + 1) * (depth.cols / params.sample_step_px + 1));
+  px.reserve(cap);
+  py.reserve(cap);
+  pz.reserve(cap);
   for (int r = 0; r < depth.rows; r += params.sample_step_px) {
     const uint16_t* d = depth.ptr<uint16_t>(r);
     const uint8_t* x = exclude.empty() ? nullptr : exclude.ptr<uint8_t>(r);
     for (int c = 0; c < depth.cols; c += params.sample_step_px) {
-      if (d[c] && !(x && x[c])) pts.push_back(ToVec(BackProject(k, c, r, d[c] * depth_unit_m)));
+      if (!d[c] || (x && x[c])) continue;
+      const cv::Point3d q = BackProject(k, c, r, d[c] * depth_unit_m);
+      px.push_back(q.x);
+      py.push_back(q.y);
+      pz.push_back(q.z);
     }
   }
-  if (pts.size() < 3) return std::nullopt;
+  if (px.size() < 3) return std::nullopt;
+  const auto point = [&](size_t i) { return cv::Vec3d(px[i], py[i], pz[i]); };
   cv::RNG rng(params.seed);
-  const int n = static_cast<int>(pts.size());
+  const int n = static_cast<int>(px.size());
   // Hypotheses are scored on an evenly spread subset (at most kScoreSample points: the inlier
   // fraction is estimated to about +-2 %, plenty to rank planes), the winner on all points.
   constexpr int kScoreSample = 1024;
   const int stride = std::max(1, n / kScoreSample);
-  // The subset, copied out contiguously as three arrays (the scoring loop then reads memory in
-  // order and the compiler vectorises it; the arithmetic is the same as nn.dot(p) - d).
   std::vector<double> sx, sy, sz;
   sx.reserve(static_cast<size_t>(n / stride + 1));
   sy.reserve(sx.capacity());
   sz.reserve(sx.capacity());
   for (int i = 0; i < n; i += stride) {
-    sx.push_back(pts[static_cast<size_t>(i)][0]);
-    sy.push_back(pts[static_cast<size_t>(i)][1]);
-    sz.push_back(pts[static_cast<size_t>(i)][2]);
+    sx.push_back(px[static_cast<size_t>(i)]);
+    sy.push_back(py[static_cast<size_t>(i)]);
+    sz.push_back(pz[static_cast<size_t>(i)]);
   }
   const size_t ns = sx.size();
   const double* X = sx.data();
@@ -793,9 +802,9 @@ std::optional<Plane> FitDominantPlane(const cv::Mat& depth, double depth_unit_m,
   Plane best;
   best.inliers = -1;
   for (int it = 0; it < params.iterations; ++it) {
-    const cv::Vec3d& a = pts[static_cast<size_t>(rng.uniform(0, n))];
-    const cv::Vec3d& b = pts[static_cast<size_t>(rng.uniform(0, n))];
-    const cv::Vec3d& c = pts[static_cast<size_t>(rng.uniform(0, n))];
+    const cv::Vec3d a = point(static_cast<size_t>(rng.uniform(0, n)));
+    const cv::Vec3d b = point(static_cast<size_t>(rng.uniform(0, n)));
+    const cv::Vec3d c = point(static_cast<size_t>(rng.uniform(0, n)));
     const cv::Vec3d normal = (b - a).cross(c - a);
     const double len = cv::norm(normal);
     if (len < 1e-9) continue;
@@ -808,32 +817,26 @@ std::optional<Plane> FitDominantPlane(const cv::Mat& depth, double depth_unit_m,
     constexpr size_t kChunk = 256;
     for (size_t i0 = 0; i0 < ns; i0 += kChunk) {
       if (inliers + static_cast<int>(ns - i0) <= best.inliers) break;
-      const size_t i1 = std::min(ns, i0 + kChunk);
-      // Counted in a double (exact for whole numbers below 2^53, in any order), which the compiler
-      // vectorises; a double compare feeding an integer count it does not.
-      double chunk_inliers = 0;
-      for (size_t i = i0; i < i1; ++i) chunk_inliers += std::abs(n0 * X[i] + n1 * Y[i] + n2 * Z[i] - d) <= tol ? 1.0 : 0.0;
-      inliers += static_cast<int>(chunk_inliers);
+      const size_t chunk = std::min(ns, i0 + kChunk) - i0;
+      inliers += internal::CountNearPlaneD(X + i0, Y + i0, Z + i0, chunk, n0, n1, n2, d, tol);
     }
     if (inliers > best.inliers) best = {nn, d, inliers};
   }
   if (best.inliers < 0) return std::nullopt;
   // Least-squares refinement on all inliers: the normal is the eigenvector of the smallest
-  // eigenvalue of their covariance.
-  cv::Vec3d mean(0, 0, 0);
-  int count = 0;
-  for (const cv::Vec3d& p : pts) {
-    if (std::abs(best.normal.dot(p) - best.d) <= params.inlier_m) {
-      mean += p;
-      ++count;
-    }
-  }
+  // eigenvalue of their covariance. (n0 x + n1 y + n2 z is the same sum as normal.dot(p).)
+  std::vector<uint8_t> inlier(px.size());
+  const int count = internal::MarkNearPlaneD(px.data(), py.data(), pz.data(), px.size(), best.normal[0], best.normal[1],
+                                             best.normal[2], best.d, params.inlier_m, inlier.data());
   if (count < std::max(3, n / 10)) return std::nullopt;
+  cv::Vec3d mean(0, 0, 0);
+  for (size_t i = 0; i < px.size(); ++i)
+    if (inlier[i]) mean += point(i);
   mean /= static_cast<double>(count);
   cv::Matx33d cov = cv::Matx33d::zeros();
-  for (const cv::Vec3d& p : pts) {
-    if (std::abs(best.normal.dot(p) - best.d) > params.inlier_m) continue;
-    const cv::Vec3d q = p - mean;
+  for (size_t i = 0; i < px.size(); ++i) {
+    if (!inlier[i]) continue;
+    const cv::Vec3d q = point(i) - mean;
     cov += q * q.t();
   }
   cv::Mat eigenvalues, eigenvectors;
@@ -842,7 +845,8 @@ std::optional<Plane> FitDominantPlane(const cv::Mat& depth, double depth_unit_m,
   normal = Unit(normal);
   if (normal.dot(best.normal) < 0) normal = -normal;
   Plane out{normal, normal.dot(mean), 0};
-  for (const cv::Vec3d& p : pts) out.inliers += std::abs(out.normal.dot(p) - out.d) <= params.inlier_m;
+  out.inliers = internal::CountNearPlaneD(px.data(), py.data(), pz.data(), px.size(), out.normal[0], out.normal[1],
+                                          out.normal[2], out.d, params.inlier_m);
   return out;
 }
 

@@ -8,6 +8,8 @@ add_executable(rgbdhand_tests
   camera_test.cpp
   registration_test.cpp
   depth_test.cpp
+  # throughput: the SIMD kernels (issue 8)
+  kernels_test.cpp
   kinect_test.cpp
   pairing_test.cpp
   image_io_test.cpp
@@ -58,7 +60,8 @@ foreach(_h IN LISTS RGBDHAND_FUZZ_HARNESSES)
     PROPERTIES COMPILE_DEFINITIONS "LLVMFuzzerTestOneInput=RgbdhandFuzz_${_h}")
 endforeach()
 target_link_libraries(rgbdhand_tests PRIVATE rgbdhand rgbdhand_io GTest::gtest_main GTest::gmock opencv_imgcodecs opencv_calib3d nlohmann_json::nlohmann_json)
-target_include_directories(rgbdhand_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+# kernels_test.cpp tests internal kernels: src/ too.
+target_include_directories(rgbdhand_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)
 target_compile_definitions(rgbdhand_tests PRIVATE
   RGBDHAND_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
   RGBDHAND_FUZZ_REGRESSIONS_DIR="${PROJECT_SOURCE_DIR}/fuzz/regressions"

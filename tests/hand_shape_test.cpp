@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include "internal/hand_shape_internal.h"
 #include "rgbdhand/error.h"
 #include "rgbdhand/hand.h"
 #include "rgbdhand/hand_shape.h"
@@ -355,6 +356,48 @@ TEST(HandShape, EmptyAndInvalidInput) {
   EXPECT_EQ(ToString(PalmCenterMethod::kErosion), "erosion");
   EXPECT_EQ(PalmCenterMethodFromString("dt"), PalmCenterMethod::kDistanceTransform);
   EXPECT_FALSE(PalmCenterMethodFromString("centroid").has_value());
+}
+
+// The closing kernel from the bracketing city-block transform is the one the exact transform
+// gives, on palms of every size around the kernel's steps (radius 12.5 px for 5, 17.5 for 7) and
+// on shapes where the two transforms differ most (thin diagonal bars, squares).
+TEST(HandShape, ClosingKernelIsTheOneTheExactPalmRadiusGives) {
+  cv::RNG rng(12);
+  int exact_needed = 0, cheap = 0;
+  for (int i = 0; i < 300; ++i) {
+    cv::Mat raw(120, 120, CV_8UC1, cv::Scalar(0));  // a zero border all round, as DescribeHand pads
+    const cv::Point2f c(60 + rng.uniform(-3.f, 3.f), 60 + rng.uniform(-3.f, 3.f));
+    const float a = rng.uniform(4.f, 30.f), b = rng.uniform(4.f, 30.f), angle = rng.uniform(0.f, 180.f);
+    switch (i % 3) {
+      case 0: cv::ellipse(raw, cv::RotatedRect(c, {2 * a, 2 * b}, angle), cv::Scalar(255), cv::FILLED); break;
+      case 1: {
+        cv::Point2f corners[4];
+        cv::RotatedRect(c, {2 * a, 2 * b}, angle).points(corners);
+        std::vector<cv::Point> poly(corners, corners + 4);
+        cv::fillConvexPoly(raw, poly, cv::Scalar(255));
+        break;
+      }
+      default: cv::line(raw, {10, 10}, {110, 110}, cv::Scalar(255), int(a)); break;
+    }
+    cv::Mat dist;
+    cv::distanceTransform(raw, dist, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
+    double r = 0;
+    cv::minMaxLoc(dist, nullptr, &r);
+    cv::Mat l1;
+    cv::distanceTransform(raw, l1, cv::DIST_L1, 3, CV_8U);
+    double d1 = 0;
+    cv::minMaxLoc(l1, nullptr, &d1);
+    for (const int k : {5, 7, 9, 31}) {
+      const int expected = std::min(k, std::max(3, (int(0.4 * r) - 1) | 1));
+      ASSERT_EQ(internal::ClosingKernelFor(raw, k), expected) << "shape " << i << " r " << r << " kernel " << k;
+      const int hi = std::min(k, std::max(3, (int(0.4 * d1) - 1) | 1));
+      const int lo = std::min(k, std::max(3, (int(0.4 * d1 / std::sqrt(2.0)) - 1) | 1));
+      ++(hi == lo ? cheap : exact_needed);
+    }
+  }
+  // Both paths are exercised.
+  EXPECT_GT(cheap, 100);
+  EXPECT_GT(exact_needed, 50);
 }
 
 }  // namespace

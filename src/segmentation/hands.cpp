@@ -10,6 +10,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "internal/check.h"
+#include "internal/kernels.h"
 #include "rgbdhand/error.h"
 #include "seg_internal.h"
 
@@ -160,12 +161,7 @@ class Segmentation {
         const uint16_t* d = v.robust.ptr<uint16_t>(r);
         const uint8_t* e = excluded.empty() ? none.data() : excluded.ptr<uint8_t>(r);
         const uint8_t* sk = skin.empty() ? all.data() : skin.ptr<uint8_t>(r);
-        int row_min = 65536;
-        for (int c = 0; c < v.robust.cols; ++c) {
-          const int dv = d[c];
-          const bool ok = (dv != 0) & (dv <= limit) & (e[c] == 0) & (sk[c] != 0);
-          row_min = std::min(row_min, ok ? dv : 65536);
-        }
+        const int row_min = internal::RowMinDepth(d, e, sk, v.robust.cols, limit);
         if (row_min >= best_d) continue;
         for (int c = 0; c < v.robust.cols; ++c) {
           if (d[c] == row_min && e[c] == 0 && sk[c] != 0) {

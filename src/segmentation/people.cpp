@@ -11,6 +11,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "internal/components.h"
+#include "internal/kernels.h"
 #include "seg_internal.h"
 
 namespace rgbdhand::internal {
@@ -78,10 +79,8 @@ void RemovePlanes(const cv::Mat& depth, const DepthScale& s, const PlaneRemovalP
       for (size_t i0 = 0; i0 < np; i0 += kChunk) {
         // Cannot beat the best any more: stop (a hypothesis only wins with more inliers).
         if (count + (np - i0) <= best_count) break;
-        const size_t i1 = std::min(np, i0 + kChunk);
-        int k = 0;
-        for (size_t i = i0; i < i1; ++i) k += std::fabs(n0 * X[i] + n1 * Y[i] + n2 * Z[i] + fo) < tol ? 1 : 0;
-        count += size_t(k);
+        const size_t chunk = std::min(np, i0 + kChunk) - i0;
+        count += size_t(CountNearPlaneF(X + i0, Y + i0, Z + i0, chunk, n0, n1, n2, fo, tol));
       }
       if (count > best_count) {
         best_count = count;
@@ -104,7 +103,7 @@ void RemovePlanes(const cv::Mat& depth, const DepthScale& s, const PlaneRemovalP
   }
   if (planes.empty()) return;
   // Every available pixel: distance = z * (a * xn + b * yn + c) + d, xn per column, yn per row.
-  // The distance is computed in float first (four lanes per vector instead of two, and no
+  // The distance is computed in float first (eight lanes per vector instead of four, and no
   // int-to-double conversion): a pixel clearly on or clearly off the plane is decided by it, and
   // only a pixel within kBand of the tolerance is decided again in double, so the pixels removed
   // are exactly those of the double test (the float error is below 1e-5 m at 8 m; kBand 1e-4 m).
@@ -115,48 +114,41 @@ void RemovePlanes(const cv::Mat& depth, const DepthScale& s, const PlaneRemovalP
     xnf[size_t(c)] = float(xn[size_t(c)]);
   }
   constexpr float kBand = 1e-4f;
+  // A plane cannot reach a row whose s = a * xn + b * yn + c has the sign of d at both ends of the
+  // row: s is linear in the column, so it has that sign all along, and the distance z * s + d is at
+  // least |d| for every depth z >= 0. A floor is skipped above the horizon, a ceiling below it. The
+  // margin is far beyond the float error and kBand, so a skipped row holds no pixel that either
+  // test would remove.
+  constexpr double kSkipMargin = 1e-3;
   const double unit = s.unit_m, tol = p.inlier_m;
   const float unit_f = float(unit), tol_lo = float(tol) - kBand, tol_hi = float(tol) + kBand;
   const double* X = xn.data();
   const float* XF = xnf.data();
-  cv::Mat dist(depth.size(), CV_32F), on_plane;
-  std::vector<float> scale(size_t(depth.cols));
-  std::vector<int> row_unsure(size_t(depth.rows));
+  const int last = depth.cols - 1;
+  std::vector<float> dist(size_t(depth.cols));
   // A pixel is on some plane when its smallest distance to them is below the tolerance: one pass
-  // keeps that smallest float distance, and the pixels whose smallest distance falls in the band
-  // are decided again in double against every plane.
+  // per plane keeps that smallest float distance, and the pixels whose smallest distance falls in
+  // the band are decided again in double against every plane.
   for (int r = 0; r < depth.rows; ++r) {
     const uint16_t* d = depth.ptr<uint16_t>(r);
     const double yn = (r - s.k.cy) / s.k.fy;
-    float* ds = dist.ptr<float>(r);
-    for (size_t k = 0; k < planes.size(); ++k) {
-      const cv::Vec4d& pl = planes[k];
-      const float p0f = float(pl[0]), p3f = float(pl[3]), row_f = float(pl[1] * yn + pl[2]);
-      // Simple loops of one type each, which the compiler vectorises.
-      float* sc = scale.data();
-      for (int c = 0; c < depth.cols; ++c) sc[c] = unit_f * (p0f * XF[c] + row_f);
-      if (k == 0) {
-        for (int c = 0; c < depth.cols; ++c) ds[c] = std::fabs(float(d[c]) * sc[c] + p3f);
-      } else {
-        for (int c = 0; c < depth.cols; ++c) ds[c] = std::min(ds[c], std::fabs(float(d[c]) * sc[c] + p3f));
-      }
+    float* ds = dist.data();
+    int reaching = 0;
+    for (const cv::Vec4d& pl : planes) {
+      const double row_term = pl[1] * yn + pl[2];
+      const double s0 = pl[0] * X[0] + row_term, s1 = pl[0] * X[last] + row_term;
+      if (std::abs(pl[3]) >= tol + kSkipMargin && s0 * pl[3] > 0 && s1 * pl[3] > 0) continue;
+      PlaneRowDistance(d, XF, depth.cols, unit_f, float(pl[0]), float(row_term), float(pl[3]), reaching == 0, ds);
+      ++reaching;
     }
-    int n = 0;
-    for (int c = 0; c < depth.cols; ++c) n += int(ds[c] >= tol_lo) & int(ds[c] < tol_hi);
-    row_unsure[size_t(r)] = n;
-  }
-  cv::compare(dist, tol_lo, on_plane, cv::CMP_LT);
-  avail.setTo(0, on_plane);
-  for (int r = 0; r < depth.rows; ++r) {
-    if (!row_unsure[size_t(r)]) continue;
-    const float* ds = dist.ptr<float>(r);
-    const uint16_t* d = depth.ptr<uint16_t>(r);
+    if (reaching == 0) continue;
     uint8_t* a = avail.ptr<uint8_t>(r);
+    if (ClearBelowCountBand(ds, depth.cols, tol_lo, tol_hi, a) == 0) continue;
     for (int c = 0; c < depth.cols; ++c) {
       if (!(ds[c] >= tol_lo && ds[c] < tol_hi)) continue;
       const double z = d[c] * unit;
       for (const auto& pl : planes) {
-        const double row_term = pl[1] * ((r - s.k.cy) / s.k.fy) + pl[2];
+        const double row_term = pl[1] * yn + pl[2];
         if (std::abs(z * (pl[0] * X[c] + row_term) + pl[3]) < tol) a[c] = 0;
       }
     }
@@ -275,7 +267,9 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
   const int nlb = nbins + 2;
   const size_t ncell = size_t(gr) * size_t(gc);
   const bool cell_table = size_t(nlb) * ncell <= (size_t(1) << 22);
-  std::vector<int> cell_hist;
+  // A count is at most cell * cell (<= 64 * 64, PersonParams::Validate): 16 bits hold it, and the table
+  // (zeroed every frame) is half the size.
+  std::vector<uint16_t> cell_hist;
   // Cell of each column and of each row (no division per pixel).
   std::vector<int> col_cell(size_t(depth.cols)), row_cell_base(size_t(depth.rows));
   for (int c = 0; c < depth.cols; ++c) col_cell[size_t(c)] = c / cell;
@@ -293,7 +287,7 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
   for (int r = 0; r < depth.rows; ++r) {
     const uint16_t* d = depth.ptr<uint16_t>(r);
     const uint8_t* a = avail.ptr<uint8_t>(r);
-    int* base = cell_table ? cell_hist.data() + size_t(row_cell_base[size_t(r)]) * size_t(nlb) : nullptr;
+    uint16_t* base = cell_table ? cell_hist.data() + size_t(row_cell_base[size_t(r)]) * size_t(nlb) : nullptr;
     for (int c = 0; c < depth.cols; ++c) {
       if (!a[c]) continue;
       ++bins_count[size_t(hist_bin[d[c]])];
@@ -338,7 +332,7 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
     for (int r = y0; r < y1; ++r) {
       const uint8_t* m = inner.ptr<uint8_t>(r);
       const uint16_t* d = depth.ptr<uint16_t>(r);
-      int* base = take_off ? cell_hist.data() + size_t(row_cell_base[size_t(r)]) * size_t(nlb) : nullptr;
+      uint16_t* base = take_off ? cell_hist.data() + size_t(row_cell_base[size_t(r)]) * size_t(nlb) : nullptr;
       for (int c = x0; c < x1; ++c) {
         if (m[c] != label) continue;
         const int v = d[c];
@@ -376,7 +370,7 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
     std::fill(density.begin(), density.end(), 0);
     if (cell_table) {
       // Layer bins peak - 1 .. peak + 1, stored at peak .. peak + 2.
-      const int* t = cell_hist.data() + size_t(peak);
+      const uint16_t* t = cell_hist.data() + size_t(peak);
       for (size_t i = 0; i < ncell; ++i, t += nlb) density[i] = t[0] + t[1] + t[2];
     } else {
       for (int r = 0; r < depth.rows; ++r) {
@@ -427,10 +421,25 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
   // Layers without a histogram peak of their own (an arm between the hand's and the body's
   // depths): grown from the largest pieces of what no peak reached.
   {
-    cv::Mat rest = inner == 0;
-    cv::Mat cc;
-    const int n = cv::connectedComponents(rest, cc, 8, CV_32S);
-    const std::vector<ComponentStats> pieces = StatsOfLabels(cc, n);
+    // What is left is a few thousand pixels: labelled within their bounding box grown by one pixel
+    // (so that every 4-neighbour of a left pixel inside the frame lies in it), not the whole frame.
+    // Scan order within the box is that of the frame, so the labels are the same.
+    const cv::Mat rest_full = inner == 0;
+    const cv::Rect left_box = cv::boundingRect(rest_full);
+    const cv::Rect rest_roi =
+        left_box.empty() ? cv::Rect()
+                         : cv::Rect(left_box.x - 1, left_box.y - 1, left_box.width + 2, left_box.height + 2) &
+                               cv::Rect(0, 0, depth.cols, depth.rows);
+    cv::Mat cc;  // labels of rest_roi
+    const int n = rest_roi.empty() ? 1 : cv::connectedComponents(rest_full(rest_roi), cc, 8, CV_32S);
+    std::vector<ComponentStats> pieces = rest_roi.empty() ? std::vector<ComponentStats>() : StatsOfLabels(cc, n);
+    for (ComponentStats& piece : pieces) {
+      if (!piece.area) continue;
+      piece.x0 += rest_roi.x;
+      piece.x1 += rest_roi.x;
+      piece.y0 += rest_roi.y;
+      piece.y1 += rest_roi.y;
+    }
     std::vector<int> order(size_t(std::max(0, n - 1)));
     std::iota(order.begin(), order.end(), 1);
     std::stable_sort(order.begin(), order.end(),
@@ -450,7 +459,8 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
         const float d0 = depth_f.at<float>(r, c);
         const cv::Point nb[4] = {{c - 1, r}, {c + 1, r}, {c, r - 1}, {c, r + 1}};
         for (const cv::Point& q : nb) {
-          if (cc.at<int>(q) != k || inner.at<uint8_t>(q) || std::abs(depth_f.at<float>(q) - d0) > step) return false;
+          if (cc.at<int>(q - rest_roi.tl()) != k || inner.at<uint8_t>(q) || std::abs(depth_f.at<float>(q) - d0) > step)
+            return false;
         }
         return true;
       };
@@ -462,9 +472,9 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
         cv::Point seed(-1, -1);
         for (; scan_dr < h && seed.x < 0; ++scan_dr, scan_c = left) {
           const int r = top + ((mid_row - top + scan_dr) % h);
-          const int* l = cc.ptr<int>(r);
+          const int* l = cc.ptr<int>(r - rest_roi.y);
           for (int c = scan_c; c < left + w; ++c) {
-            if (l[c] == k && !inner.at<uint8_t>(r, c) && interior(r, c)) {
+            if (l[c - rest_roi.x] == k && !inner.at<uint8_t>(r, c) && interior(r, c)) {
               seed = {c, r};
               scan_c = c + 1;
               break;
@@ -615,8 +625,14 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
   for (const Part& part : parts)
     if (part.attach_to >= 0) label_to_id[size_t(part.label)] = label_to_id[size_t(parts[size_t(part.attach_to)].label)];
   label_to_id[0] = label_to_id[1] = 0;
-  cv::Mat lut(1, 256, CV_8UC1, label_to_id.data());
-  cv::LUT(inner, lut, result.labels);
+  // Every pixel of a part lies in its box, so outside the boxes of the parts that map to a person
+  // the labels stay 0 (as initialised): the lookup covers their union only.
+  cv::Rect mapped;
+  for (const Part& part : parts)
+    if (label_to_id[size_t(part.label)]) mapped |= part.bbox;
+  const cv::Mat lut(1, 256, CV_8UC1, label_to_id.data());
+  cv::Mat labels_roi = result.labels(mapped);
+  cv::LUT(inner(mapped), lut, labels_roi);
   for (size_t n = 0; n < order.size(); ++n) {
     const Part& part = parts[size_t(order[n])];
     Person p;
