@@ -53,14 +53,25 @@ struct Region {
   int exits_away_from_arm = 0;
 };
 
+// Components of a person's front part: `labels` (CV_32S) cover `roi`, a box in the person's bbox
+// coordinates holding every front pixel; outside it there is no component (label 0).
+struct FrontParts {
+  cv::Mat labels;
+  cv::Rect roi;
+  int At(cv::Point p) const { return roi.contains(p) ? labels.at<int>(p - roi.tl()) : 0; }
+  // Label of bbox column c in bbox row r (r, c inside roi).
+  const int* Row(int r) const { return labels.ptr<int>(r - roi.y); }
+};
+
 // Person-wise candidate search data: the median-filtered depth of the person's box.
 struct PersonView {
   const Person* person = nullptr;
   cv::Mat robust;  // CV_16UC1 of bbox size, robust depth (0 = invalid or not this person)
   // The front part's components (see FrontComponents), kept for the threshold they were made
   // with: the arm-end search and the second hand's exclusion use the same one by default.
+  mutable bool front_made = false;
   mutable double front_threshold = -1;
-  mutable cv::Mat front_components;
+  mutable FrontParts front;
 };
 
 class Segmentation {
@@ -126,17 +137,36 @@ class Segmentation {
     return v;
   }
 
-  // 8-connected components (CV_32S, bbox size) of the person's front part: pixels whose robust
-  // depth is valid and below `threshold` units, closed with a 7x7 ellipse so that small gaps (edge
-  // holes, flying pixels) do not split a hand from its forearm.
-  const cv::Mat& FrontComponents(const PersonView& v, double threshold) const {
-    if (v.front_threshold != threshold || v.front_components.empty()) {
-      cv::Mat front = (v.robust > 0) & (v.robust < threshold);
-      cv::morphologyEx(front, front, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_ELLIPSE, {7, 7}));
-      cv::connectedComponents(front, v.front_components, 8, CV_32S);
+  // 8-connected components of the person's front part: pixels whose robust depth is valid and
+  // below `threshold` units, closed with a 7x7 ellipse so that small gaps (edge holes, flying
+  // pixels) do not split a hand from its forearm. The front part is the hands and forearms, a small
+  // part of the person's box, so the closing and the labelling cover only the front pixels' box
+  // grown by twice the kernel's half width: the dilation stays within the box grown once, and a
+  // pixel within the half width of the grown box's edge is outside the dilation, so eroded away
+  // whatever lies beyond the edge. The components are those of the whole box.
+  const FrontParts& FrontComponents(const PersonView& v, double threshold) const {
+    if (!v.front_made || v.front_threshold != threshold) {
+      constexpr int kHalf = 3;
+      // robust < threshold <=> robust <= ceil(threshold) - 1 (whole numbers).
+      cv::Mat front;
+      cv::inRange(v.robust, cv::Scalar(1), cv::Scalar(std::ceil(threshold) - 1), front);
+      const cv::Rect b = cv::boundingRect(front);
+      FrontParts& fp = v.front;
+      fp.roi = b.empty() ? cv::Rect()
+                         : cv::Rect(b.x - 2 * kHalf, b.y - 2 * kHalf, b.width + 4 * kHalf, b.height + 4 * kHalf) &
+                               cv::Rect(0, 0, front.cols, front.rows);
+      fp.labels.release();
+      if (!fp.roi.empty()) {
+        // A matrix of its own: the closing treats what lies beyond its edges as border.
+        cv::Mat part = front(fp.roi).clone();
+        cv::morphologyEx(part, part, cv::MORPH_CLOSE,
+                         cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * kHalf + 1, 2 * kHalf + 1}));
+        cv::connectedComponents(part, fp.labels, 8, CV_32S);
+      }
       v.front_threshold = threshold;
+      v.front_made = true;
     }
-    return v.front_components;
+    return v.front;
   }
 
   // Nearest candidate of a person. `excluded` (bbox size, may be empty) marks pixels not to use;
@@ -572,11 +602,11 @@ class Segmentation {
     const cv::Point f = cand.px - person.bbox_px.tl();
     const uint16_t df = v.robust.at<uint16_t>(f);
     if (!(df > 0 && df < threshold)) return;
-    const cv::Mat& cc = FrontComponents(v, threshold);
-    const int own = cc.at<int>(f);
+    const FrontParts& cc = FrontComponents(v, threshold);
+    const int own = cc.At(f);
     if (own <= 0) return;
     // The loops over the component visit only its box (the same pixels, in the same order).
-    const cv::Rect own_box = cv::boundingRect(cc == own);
+    const cv::Rect own_box = cv::boundingRect(cc.labels == own) + cc.roi.tl();
     const Geometry g{s_};
     // Body centre: centroid of the person's pixels near its median depth.
     cv::Point3d body(0, 0, 0);
@@ -595,10 +625,10 @@ class Segmentation {
     double far2 = -1;
     cv::Point far_px;
     for (int r = own_box.y; r < own_box.br().y; ++r) {
-      const int* l = cc.ptr<int>(r);
+      const int* l = cc.Row(r);
       const uint16_t* d = v.robust.ptr<uint16_t>(r);
       for (int c = own_box.x; c < own_box.br().x; ++c) {
-        if (l[c] != own || !d[c]) continue;
+        if (l[c - cc.roi.x] != own || !d[c]) continue;
         const cv::Point3d q = g.At(c + person.bbox_px.x, r + person.bbox_px.y, d[c]) - body;
         if (q.dot(q) > far2) {
           far2 = q.dot(q);
@@ -614,10 +644,10 @@ class Segmentation {
       cv::Point3d sum(0, 0, 0);
       int n = 0;
       for (int r = own_box.y; r < own_box.br().y; ++r) {
-        const int* l = cc.ptr<int>(r);
+        const int* l = cc.Row(r);
         const uint16_t* d = v.robust.ptr<uint16_t>(r);
         for (int c = own_box.x; c < own_box.br().x; ++c) {
-          if (l[c] != own || !d[c]) continue;
+          if (l[c - cc.roi.x] != own || !d[c]) continue;
           const cv::Point3d q = g.At(c + person.bbox_px.x, r + person.bbox_px.y, d[c]);
           if ((q - centre).dot(q - centre) <= R2) {
             sum += q;
@@ -631,10 +661,10 @@ class Segmentation {
     // The component pixel nearest the centre becomes the candidate.
     double best = 1e18;
     for (int r = own_box.y; r < own_box.br().y; ++r) {
-      const int* l = cc.ptr<int>(r);
+      const int* l = cc.Row(r);
       const uint16_t* d = v.robust.ptr<uint16_t>(r);
       for (int c = own_box.x; c < own_box.br().x; ++c) {
-        if (l[c] != own || !d[c]) continue;
+        if (l[c - cc.roi.x] != own || !d[c]) continue;
         const cv::Point3d q = g.At(c + person.bbox_px.x, r + person.bbox_px.y, d[c]) - centre;
         if (q.dot(q) < best) {
           best = q.dot(q);
@@ -713,9 +743,9 @@ class Segmentation {
     const double protrusion = s_.Units(cp.min_protrusion_m, cp.min_protrusion_units);
     const double second_protrusion = s_.Units(cp.second_protrusion_m, cp.min_protrusion_units);
     // The first hand's front part (hand and forearm, small gaps closed).
-    const cv::Mat& cc = FrontComponents(view, person.depth_units - std::min(protrusion, second_protrusion));
+    const FrontParts& cc = FrontComponents(view, person.depth_units - std::min(protrusion, second_protrusion));
     const cv::Point f = first->px - person.bbox_px.tl();
-    if (const int own = cc.at<int>(f); own > 0) excluded.setTo(255, cc == own);
+    if (const int own = cc.At(f); own > 0) excluded(cc.roi).setTo(255, cc.labels == own);
     {
       // The first hand's arm: grown from it over smooth depth, within the arm radius.
       const double step = s_.Units(p_.grow.step_m, p_.grow.step_units);
