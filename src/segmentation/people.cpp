@@ -273,6 +273,9 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
   // Cell of each column and of each row (no division per pixel).
   std::vector<int> col_cell(size_t(depth.cols)), row_cell_base(size_t(depth.rows));
   for (int c = 0; c < depth.cols; ++c) col_cell[size_t(c)] = c / cell;
+  // Offset of each column's cell within a row of cells of the cell table.
+  std::vector<size_t> col_off(size_t(depth.cols));
+  for (int c = 0; c < depth.cols; ++c) col_off[size_t(c)] = size_t(col_cell[size_t(c)]) * size_t(nlb);
   for (int r = 0; r < depth.rows; ++r) row_cell_base[size_t(r)] = (r / cell) * gc;
   // Layer index (layer bin + 1, or -1) of every available depth value: one lookup per pixel.
   // (An available pixel's depth lies in [lo_units, max_d]: inRange above.)
@@ -293,7 +296,7 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
       ++bins_count[size_t(hist_bin[d[c]])];
       if (!base) continue;
       const int li = layer_of[d[c]];
-      if (li >= 0) ++base[size_t(col_cell[size_t(c)]) * size_t(nlb) + size_t(li)];
+      if (li >= 0) ++base[col_off[size_t(c)] + size_t(li)];
     }
   }
   for (int i = 0; i < nbins; ++i) hist[size_t(i)] = bins_count[size_t(i)];
@@ -342,7 +345,7 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
         dmax = std::max(dmax, v);
         if (!base) continue;
         const int li = layer_of[size_t(v)];
-        if (li >= 0) --base[size_t(col_cell[size_t(c)]) * size_t(nlb) + size_t(li)];
+        if (li >= 0) --base[col_off[size_t(c)] + size_t(li)];
       }
     }
     if (count == 0) return false;
