@@ -17,6 +17,7 @@
 
 #include "rgbdhand/pipeline.h"
 #include "rgbdhand/recording.h"
+#include "pipeline_scenes.h"
 #include "rgbdhand/synth.h"
 
 namespace rgbdhand {
@@ -26,26 +27,17 @@ namespace {
 /// hand before the body costs more than one against the room): 0 = one person two hands, 1 = one
 /// person two hands pointing, 2 = two people with two hands each.
 const std::vector<RgbdFrame>& Frames(int scene) {
-  static std::vector<RgbdFrame> cache[3];
+  static std::vector<RgbdFrame> cache[bench::kSceneCount];
   if (cache[scene].empty()) {
-    SynthParams p;
-    p.frames = 100;
-    p.hands_per_person = 2;
-    p.people = scene == 2 ? 2 : 1;
-    p.person_min_depth_m = 1.2;
-    p.person_max_depth_m = 2.5;
-    if (scene == 1) p.gestures = {Gesture::kPoint};
-    for (uint64_t seed = 21; seed < 25; ++seed) {
-      const SynthSequence seq(p, PresetCalibration(CameraPreset::kKinectV2), seed + 10 * uint64_t(scene));
+    for (uint64_t seed = bench::kFirstSeed; seed < bench::kSeedEnd; ++seed) {
+      const SynthSequence seq = bench::SceneSequence(scene, seed);
       for (int i = 0; i < seq.size(); i += 10) cache[scene].push_back(seq.Render(i).frame);
     }
   }
   return cache[scene];
 }
 
-const char* SceneName(int scene) {
-  return scene == 0 ? "1person_2hands" : scene == 1 ? "1person_2hands_pointing" : "2people_4hands";
-}
+using bench::SceneName;
 
 void BM_PipelineFrame(benchmark::State& state) {
   const int scene = static_cast<int>(state.range(0));
