@@ -12,34 +12,6 @@
 
 namespace rgbdhand {
 
-namespace internal {
-
-// The palm radius r is first bracketed by the city-block transform (8-bit, about a quarter of the
-// cost of the exact one, the costliest step of a hand): pixel by pixel D2 <= D1 <= sqrt(2) D2, so
-// max D1 / sqrt(2) <= r <= max D1, and the kernel never decreases with r, so where it is the same
-// at both ends it is the kernel (a far hand: r below 12.5 px gives 3 at both; a near one: 5 at
-// both). Only in between is the exact transform taken: the kernel is always the one r gives.
-int ClosingKernelFor(const cv::Mat& raw, int kernel_px) {
-  const auto kernel = [&](double r) { return std::min(kernel_px, std::max(3, (static_cast<int>(0.4 * r) - 1) | 1)); };
-  if (std::min(raw.rows, raw.cols) < 2 * 255) {  // 8-bit L1 distances are exact (see below)
-    cv::Mat l1;
-    cv::distanceTransform(raw, l1, cv::DIST_L1, 3, CV_8U);
-    double d1 = 0;
-    cv::minMaxLoc(l1, nullptr, &d1);
-    // The float L2 distances are correctly rounded square roots of whole squared distances, so they
-    // never exceed the whole number d1; the lower end keeps a margin for that rounding.
-    const int at_most = kernel(d1), at_least = kernel(d1 / std::sqrt(2.0) * (1 - 1e-6));
-    if (at_most == at_least) return at_most;
-  }
-  cv::Mat dist;
-  cv::distanceTransform(raw, dist, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
-  double r = 0;
-  cv::minMaxLoc(dist, nullptr, &r);
-  return kernel(r);
-}
-
-}  // namespace internal
-
 namespace {
 
 constexpr int kPad = 1;  // Background border around every working mask (distance transform, contours).
@@ -302,6 +274,32 @@ double MedianDepthAround(const cv::Mat& depth, cv::Point2d centre, double radius
 }
 
 }  // namespace
+
+namespace internal {
+
+// The palm radius r is first bracketed by the city-block transform (8-bit, about a quarter of the
+// cost of the exact one, the costliest step of a hand): pixel by pixel D2 <= D1 <= sqrt(2) D2, so
+// max D1 / sqrt(2) <= r <= max D1, and the kernel never decreases with r, so where it is the same
+// at both ends it is the kernel (a far hand: r below 12.5 px gives 3 at both; a near one: 5 at
+// both). Only in between is the exact transform taken: the kernel is always the one r gives.
+int ClosingKernelFor(const cv::Mat& raw, int kernel_px) {
+  const auto kernel = [&](double r) { return std::min(kernel_px, std::max(3, (static_cast<int>(0.4 * r) - 1) | 1)); };
+  if (std::min(raw.rows, raw.cols) < 2 * 255) {  // 8-bit L1 distances are exact (see below)
+    cv::Mat l1;
+    cv::distanceTransform(raw, l1, cv::DIST_L1, 3, CV_8U);
+    double d1 = 0;
+    cv::minMaxLoc(l1, nullptr, &d1);
+    // The float L2 distances are correctly rounded square roots of whole squared distances, so they
+    // never exceed the whole number d1; the lower end keeps a margin for that rounding.
+    const int at_most = kernel(d1), at_least = kernel(d1 / std::sqrt(2.0) * (1 - 1e-6));
+    if (at_most == at_least) return at_most;
+  }
+  double r = 0;
+  cv::minMaxLoc(Distance(raw), nullptr, &r);
+  return kernel(r);
+}
+
+}  // namespace internal
 
 std::string ToString(PalmCenterMethod method) {
   return method == PalmCenterMethod::kErosion ? "erosion" : "dt";
