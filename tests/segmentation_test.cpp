@@ -12,6 +12,7 @@
 #include "rgbdhand/error.h"
 #include "rgbdhand/hand_json.h"
 #include "rgbdhand/synth.h"
+#include "segmentation/seg_internal.h"
 #include "support/cli_runner.h"
 #include "support/temp_dir.h"
 
@@ -161,6 +162,90 @@ TEST(SegmentationScenes, EmptyRoomAndInvalidDepthGiveEmptyResults) {
   r = seg.Segment(f);
   EXPECT_TRUE(r.hands.empty());
   EXPECT_TRUE(r.people.empty());
+}
+
+// The silhouette rims of a designed hand (square interior at rows/cols 6..13): the hand's own rim
+// (rows/cols 5 and 14) and the background's rim around it (4 and 15) are depth holes, as a ToF
+// camera loses both sides of an edge. One pixel of the hand's rim kept its depth and is in the
+// region. Through 4 neighbours only holes that touch the region across an edge join it; through 8
+// the rim's corners and the kept pixel's diagonal neighbours in the background's rim join too.
+TEST(SegmentationEdgeHoles, FourNeighboursTakeTheHandsRimNotTheBackgroundsCorners) {
+  cv::Mat depth(20, 20, CV_16UC1, cv::Scalar(1500));
+  depth(cv::Rect(4, 4, 12, 12)).setTo(0);
+  depth(cv::Rect(6, 6, 8, 8)).setTo(1000);
+  depth.at<uint16_t>(5, 9) = 1000;  // the rim pixel that kept its depth
+  const cv::Mat before = depth == 1000;
+  cv::Mat four = before.clone();
+  internal::AddDepthHoles(four, depth, 1, 4);
+  cv::Mat expected = before.clone();
+  expected(cv::Rect(6, 5, 8, 1)).setTo(255);   // the hand's rim: top row ...
+  expected(cv::Rect(6, 14, 8, 1)).setTo(255);  // ... bottom row
+  expected(cv::Rect(5, 6, 1, 8)).setTo(255);   // ... left and right columns, corners excepted
+  expected(cv::Rect(14, 6, 1, 8)).setTo(255);
+  expected.at<uint8_t>(4, 9) = 255;            // the one background-rim hole beside the kept pixel
+  EXPECT_EQ(cv::countNonZero(four != expected), 0);
+  cv::Mat eight = before.clone();
+  internal::AddDepthHoles(eight, depth, 1, 8);
+  for (const cv::Point p : {cv::Point(5, 5), cv::Point(14, 5), cv::Point(5, 14), cv::Point(14, 14), cv::Point(8, 4),
+                            cv::Point(10, 4)}) {
+    expected.at<uint8_t>(p) = 255;
+  }
+  EXPECT_EQ(cv::countNonZero(eight != expected), 0);
+
+  // Radius 2: the city-block ball (13 pixels) or the 5x5 square around a lone pixel among holes.
+  cv::Mat field(9, 9, CV_16UC1, cv::Scalar(0));
+  field.at<uint16_t>(4, 4) = 800;
+  cv::Mat lone = field == 800;
+  internal::AddDepthHoles(lone, field, 2, 4);
+  EXPECT_EQ(cv::countNonZero(lone), 13);
+  EXPECT_EQ(lone.at<uint8_t>(2, 4), 255);
+  EXPECT_EQ(lone.at<uint8_t>(3, 3), 255);
+  EXPECT_EQ(lone.at<uint8_t>(2, 3), 0);
+  lone = field == 800;
+  internal::AddDepthHoles(lone, field, 2, 8);
+  EXPECT_EQ(cv::countNonZero(lone), 25);
+  // 0 adds nothing; bad types, sizes and connectivities are errors.
+  cv::Mat same = before.clone();
+  internal::AddDepthHoles(same, depth, 0, 4);
+  EXPECT_EQ(cv::countNonZero(same != before), 0);
+  cv::Mat wrong_type;
+  depth.convertTo(wrong_type, CV_32F);
+  EXPECT_THROW(internal::AddDepthHoles(same, wrong_type, 1, 4), InvalidArgument);
+  EXPECT_THROW(internal::AddDepthHoles(same, depth(cv::Rect(0, 0, 10, 10)), 1, 4), InvalidArgument);
+  EXPECT_THROW(internal::AddDepthHoles(same, depth, 1, 6), InvalidArgument);
+  SegmentationParams p;
+  p.edge_holes_connectivity = 6;
+  ASSERT_EQ(p.Validate().size(), 1u);
+  EXPECT_NE(p.Validate()[0].find("edge_holes_connectivity"), std::string::npos);
+}
+
+// On rendered frames (Kinect v2 noise: 60 % of the pixels on both sides of every edge are holes)
+// the mask through 4 neighbours is about as large as the true hand; through 8 (the default) it is
+// a rim wider: the pixels outside the truth are 4.0 % of the true area on these frames, against
+// 8.2 %.
+TEST(SegmentationEdgeHoles, FourNeighboursGiveAMaskNoRimWiderThanTheHand) {
+  const SynthSequence seq(Scene(1, 1), FastKinect(), 11);
+  const auto Outside = [&](int connectivity, Match& m) {
+    SegmentationParams p;
+    p.edge_holes_connectivity = connectivity;
+    const HandSegmenter seg(p);
+    long truth = 0, outside = 0;
+    for (int i = 0; i < 4; ++i) {
+      const SynthFrame f = seq.Render(i);
+      const SegmentationResult r = seg.Segment(f.frame);
+      Score(f, r, m);
+      truth += cv::countNonZero(f.hand_mask > 0);
+      for (const HandObservation& h : r.hands) outside += cv::countNonZero(h.mask & (f.hand_mask(h.bbox_px) == 0));
+    }
+    return double(outside) / double(truth);
+  };
+  Match m4, m8;
+  const double four = Outside(4, m4), eight = Outside(8, m8);
+  ASSERT_EQ(m4.found, 4);
+  ASSERT_EQ(m8.found, 4);
+  EXPECT_LT(four, 0.06);
+  EXPECT_GT(eight, 0.07);
+  EXPECT_GT(m4.MeanIou(), m8.MeanIou() + 0.005);
 }
 
 // A hand-made metric scene: body at 1.5 m, a grey (non-skin) box in front at 1.0 m, the hand at

@@ -218,6 +218,7 @@ struct SegOptions {
   bool no_planes = false;
   double wrist_cut_radii = 0;
   std::string palm_center;
+  int edge_holes = SegmentationParams{}.edge_holes_connectivity;
 };
 
 void AddSegOptions(CLI::App& cmd, SegOptions& o, bool eval) {
@@ -236,6 +237,11 @@ void AddSegOptions(CLI::App& cmd, SegOptions& o, bool eval) {
       ->check(CLI::Range(0.5, 4.0));
   cmd.add_option("--palm-center", o.palm_center, "Palm centre used: dt (distance-transform maximum) or erosion")
       ->check(CLI::IsMember({"", "dt", "erosion"}));
+  cmd.add_option("--edge-holes", o.edge_holes,
+                 "Depth holes next to a region join it through its 8 or its 4 neighbours: 4 keeps the background's "
+                 "rim out (tighter masks) but breaks far, thin fingers apart (docs/segmentation.md)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({4, 8}));
   cmd.add_flag("--no-people", o.no_people, "Do not split the frame into people: all valid depth is one person");
   cmd.add_flag("--no-planes", o.no_planes, "Do not remove floor/ceiling planes before growing people");
 }
@@ -247,6 +253,7 @@ SegmentationParams MakeParams(const SegOptions& o, SegmentMethod method) {
   p.candidates.max_hands_per_person = o.max_hands;
   p.find_people = !o.no_people;
   p.planes.enabled = !o.no_planes;
+  p.edge_holes_connectivity = o.edge_holes;
   if (o.wrist_cut_radii > 0) p.shape.wrist_cut_palm_radii = o.wrist_cut_radii;
   if (!o.palm_center.empty()) p.shape.palm_center = *PalmCenterMethodFromString(o.palm_center);
   return p;

@@ -184,7 +184,13 @@ struct SegmentationParams {
   GrowParams grow;
   FuseParams fuse;
   HandShapeParams shape;           ///< De-noising, palm centre and wrist cut (hand_shape.h).
-  int fill_edge_holes_px = 1;      ///< Depth holes within this of a region join it (silhouette losses); 0..5.
+  int fill_edge_holes_px = 1;      ///< Depth holes within this distance of a region join it (silhouette losses); 0..5.
+  /// How the edge holes are reached: 8 = square neighbourhood (chessboard distance), 4 = diamond
+  /// (city-block). 4 leaves out the background's rim that 8 takes in at the corners, so masks are
+  /// not a pixel too wide all round (mean IoU +0.03..0.05 on the synthetic sets), but a far
+  /// finger, two or three pixels wide and mostly holes, falls apart, and pointing loses its finger
+  /// (docs/segmentation.md); so 8 is the default. 4 or 8.
+  int edge_holes_connectivity = 8;
   std::vector<std::string> Validate() const;
 };
 

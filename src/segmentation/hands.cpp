@@ -488,14 +488,10 @@ class Segmentation {
   }
 
   // Depth holes next to the region join it: a ToF camera loses most pixels along an object's
-  // silhouette (mixed returns), and those pixels belong to the hand as often as to the background.
+  // silhouette (mixed returns), and those pixels belong to the hand as often as to the background
+  // (internal::AddDepthHoles says which ones are taken).
   void AddEdgeHoles(Region& reg) const {
-    if (p_.fill_edge_holes_px <= 0) return;
-    const cv::Mat holes = depth_(reg.roi) == 0;
-    const int k = 2 * p_.fill_edge_holes_px + 1;
-    cv::Mat grown;
-    cv::dilate(reg.mask, grown, cv::getStructuringElement(cv::MORPH_RECT, {k, k}));
-    reg.mask |= grown & holes;
+    internal::AddDepthHoles(reg.mask, depth_(reg.roi), p_.fill_edge_holes_px, p_.edge_holes_connectivity);
   }
 
   void Fuse(Region& reg) const {

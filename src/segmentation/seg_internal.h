@@ -36,4 +36,14 @@ struct PeopleResult {
 
 PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& scale, const SegmentationParams& params);
 
+/// Adds to `mask` (CV_8UC1, in place) the depth holes (`depth` == 0, CV_16UC1 of the same size)
+/// within `radius_px` of it: chessboard distance for `connectivity` 8, city-block for 4. A depth
+/// camera loses most pixels along a silhouette, on both sides of it: the hand's own rim and the
+/// background's rim next to it. A rim hole of the hand touches the hand's valid interior across an
+/// edge; one of the background touches it only across the hand's rim, which is mostly holes itself,
+/// or at a corner. So 4 keeps the background's rim out, where 8 takes much of it in through the
+/// corners (a mask a pixel too wide all round); but 8 keeps a thin, mostly lost finger in one piece.
+/// 0 = nothing added.
+void AddDepthHoles(cv::Mat& mask, const cv::Mat& depth, int radius_px, int connectivity);
+
 }  // namespace rgbdhand::internal

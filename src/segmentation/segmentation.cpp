@@ -10,6 +10,7 @@
 
 #include "internal/check.h"
 #include "rgbdhand/error.h"
+#include "seg_internal.h"
 
 namespace rgbdhand {
 namespace {
@@ -173,8 +174,38 @@ std::vector<std::string> SegmentationParams::Validate() const {
   Append(e, "fuse.", fuse.Validate());
   Append(e, "shape.", shape.Validate());
   Range(e, "fill_edge_holes_px", fill_edge_holes_px, 0, 5);
+  if (edge_holes_connectivity != 4 && edge_holes_connectivity != 8) {
+    e.push_back("edge_holes_connectivity must be 4 or 8 (got " + std::to_string(edge_holes_connectivity) + ")");
+  }
   return e;
 }
+
+namespace internal {
+
+void AddDepthHoles(cv::Mat& mask, const cv::Mat& depth, int radius_px, int connectivity) {
+  RequireType(mask, CV_8UC1, "AddDepthHoles", "mask");
+  RequireType(depth, CV_16UC1, "AddDepthHoles", "depth");
+  if (mask.size() != depth.size()) {
+    throw InvalidArgument("AddDepthHoles: mask is " + SizeString(mask.size()) + " but depth is " +
+                          SizeString(depth.size()));
+  }
+  if (connectivity != 4 && connectivity != 8) {
+    throw InvalidArgument("AddDepthHoles: connectivity must be 4 or 8 (got " + std::to_string(connectivity) + ")");
+  }
+  if (radius_px <= 0 || mask.empty()) return;
+  const int k = 2 * radius_px + 1;
+  cv::Mat kernel(k, k, CV_8UC1, cv::Scalar(1));
+  if (connectivity == 4) {  // the city-block ball
+    for (int y = 0; y < k; ++y) {
+      for (int x = 0; x < k; ++x) kernel.at<uint8_t>(y, x) = std::abs(x - radius_px) + std::abs(y - radius_px) <= radius_px;
+    }
+  }
+  cv::Mat grown;
+  cv::dilate(mask, grown, kernel);
+  mask |= grown & (depth == 0);
+}
+
+}  // namespace internal
 
 cv::Mat SkinMaskAtDepth(const cv::Mat& depth, double depth_unit_m, const RgbdCalibration& calibration,
                         const cv::Mat& skin_mask_color, cv::Rect roi) {
