@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <initializer_list>
+#include <utility>
 
 #include <opencv2/imgproc.hpp>
 
@@ -12,7 +14,41 @@
 
 namespace rgbdhand {
 
+namespace internal {
+
+cv::Mat CityBlock(const cv::Mat& padded) {
+  cv::Mat l1;
+  const bool small = std::min(padded.rows, padded.cols) < 2 * 255;
+  cv::distanceTransform(padded, l1, cv::DIST_L1, 3, small ? CV_8U : CV_32F);
+  if (!small) l1.convertTo(l1, CV_32S);
+  return l1;
+}
+
+NearMaxDistance DistanceNearMax(const cv::Mat& padded, const cv::Mat& l1, double plateau, std::initializer_list<cv::Point> keep) {
+  double d1 = 0;
+  cv::minMaxLoc(l1, nullptr, &d1);
+  const double bound = plateau * d1 / std::sqrt(2.0) * (1 - 1e-6) - 1e-3;
+  cv::Mat candidates;
+  cv::compare(l1, std::max(0.0, std::ceil(bound)), candidates, cv::CMP_GE);
+  for (const cv::Point& q : keep) candidates.at<uint8_t>(q) = 255;
+  NearMaxDistance out;
+  out.box = cv::boundingRect(candidates);
+  const int grow = static_cast<int>(d1) + 1;
+  const cv::Rect work = cv::Rect(out.box.x - grow, out.box.y - grow, out.box.width + 2 * grow, out.box.height + 2 * grow) &
+                        cv::Rect(0, 0, padded.cols, padded.rows);
+  cv::Mat part;
+  cv::distanceTransform(padded(work), part, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
+  out.dist = cv::Mat(out.box.size(), CV_32F, cv::Scalar(0));
+  part(out.box - work.tl()).copyTo(out.dist, candidates(out.box));
+  return out;
+}
+
+}  // namespace internal
+
 namespace {
+
+using internal::CityBlock;
+using internal::DistanceNearMax;
 
 constexpr int kPad = 1;  // Background border around every working mask (distance transform, contours).
 
@@ -35,53 +71,60 @@ cv::Mat Distance(const cv::Mat& padded) {
 
 /// The maximum of `dist`; among equal maxima the one nearest their centroid (a stable, symmetric
 /// choice: minMaxLoc alone would take the first in scan order).
-PalmCenter MaxOfDistance(const cv::Mat& dist, double plateau = 1.0) {
+PalmCenter MaxOfDistance(const cv::Mat& dist, double plateau = 1.0, cv::Point offset = {0, 0}) {
   double max_value = 0;
   cv::minMaxLoc(dist, nullptr, &max_value);
   PalmCenter out;
   if (max_value <= 0) return out;
   const float threshold = static_cast<float>(max_value * plateau) - 1e-4f;
+  // Coordinates are those of the whole image `dist` is a box of (at `offset`): the same sums, in
+  // the same order, as over the whole image, whose pixels outside the box lie below the threshold.
   double sum_c = 0, sum_r = 0;
   int n = 0;
   for (int r = 0; r < dist.rows; ++r) {
     const float* d = dist.ptr<float>(r);
     for (int c = 0; c < dist.cols; ++c) {
       if (d[c] >= threshold) {
-        sum_c += c;
-        sum_r += r;
+        sum_c += c + offset.x;
+        sum_r += r + offset.y;
         ++n;
       }
     }
   }
   const cv::Point2d mean(sum_c / n, sum_r / n);
   double best = 1e300;
+  cv::Point best_px;
   for (int r = 0; r < dist.rows; ++r) {
     const float* d = dist.ptr<float>(r);
     for (int c = 0; c < dist.cols; ++c) {
       if (d[c] < threshold) continue;
-      const double e = (c - mean.x) * (c - mean.x) + (r - mean.y) * (r - mean.y);
+      const int x = c + offset.x, y = r + offset.y;
+      const double e = (x - mean.x) * (x - mean.x) + (y - mean.y) * (y - mean.y);
       if (e < best) {
         best = e;
-        out.px = cv::Point2d(c, r);
+        best_px = {c, r};
       }
     }
   }
-  out.radius_px = dist.at<float>(cv::Point(static_cast<int>(out.px.x), static_cast<int>(out.px.y)));
+  out.px = cv::Point2d(best_px + offset);
+  out.radius_px = dist.at<float>(best_px);
   out.found = true;
   return out;
 }
 
-PalmCenter ErosionCenterPadded(const cv::Mat& padded, const cv::Mat& dist, double stop_fraction) {
+PalmCenter MaxOfDistance(const internal::NearMaxDistance& near, double plateau) {
+  return MaxOfDistance(near.dist, plateau, near.box.tl());
+}
+
+/// The erosion centre from the city-block transform of the padded mask, radius_px left 0, and the
+/// pixel whose distance is the radius (the centre rounded, or the remainder's pixel nearest it).
+std::pair<PalmCenter, cv::Point> ErosionCenterOfL1(const cv::Mat& l1, double stop_fraction) {
   PalmCenter out;
   // Eroding k times with the 3x3 cross leaves exactly the pixels whose city-block (L1) distance to
   // the background exceeds k (k crosses add up to the L1 ball of radius k; the padding is
   // background), so one exact L1 distance transform gives the area after every erosion at once,
-  // instead of one cv::erode and one count per step. 8-bit distances are exact while they cannot
-  // reach 255 (an L1 distance inside the mask is at most half its smaller side).
-  cv::Mat l1;
-  const bool small = std::min(padded.rows, padded.cols) < 2 * 255;
-  cv::distanceTransform(padded, l1, cv::DIST_L1, 3, small ? CV_8U : CV_32F);
-  if (!small) l1.convertTo(l1, CV_32S);
+  // instead of one cv::erode and one count per step.
+  const bool small = l1.type() == CV_8U;
   double max_value = 0;
   cv::minMaxLoc(l1, nullptr, &max_value);
   // at_least[v]: pixels with distance >= v.
@@ -103,7 +146,7 @@ PalmCenter ErosionCenterPadded(const cv::Mat& padded, const cv::Mat& dist, doubl
     return v < at_least.size() ? at_least[v] : 0;
   };
   const int area = AreaAfter(0);
-  if (area == 0) return out;
+  if (area == 0) return {out, cv::Point()};
   const double stop_area = stop_fraction * area;
   int erosions = 0;
   int current_area = area;
@@ -142,8 +185,13 @@ PalmCenter ErosionCenterPadded(const cv::Mat& padded, const cv::Mat& dist, doubl
     centre = pixel;
   }
   out.px = centre;
-  out.radius_px = dist.at<float>(pixel);
   out.found = true;
+  return {out, pixel};
+}
+
+PalmCenter ErosionCenterPadded(const cv::Mat& padded, const cv::Mat& dist, double stop_fraction) {
+  auto [out, pixel] = ErosionCenterOfL1(CityBlock(padded), stop_fraction);
+  if (out.found) out.radius_px = dist.at<float>(pixel);
   return out;
 }
 
@@ -293,6 +341,9 @@ int ClosingKernelFor(const cv::Mat& raw, int kernel_px) {
     // never exceed the whole number d1; the lower end keeps a margin for that rounding.
     const int at_most = kernel(d1), at_least = kernel(d1 / std::sqrt(2.0) * (1 - 1e-6));
     if (at_most == at_least) return at_most;
+    double r = 0;
+    cv::minMaxLoc(DistanceNearMax(raw, l1, 1.0).dist, nullptr, &r);
+    return kernel(r);
   }
   double r = 0;
   cv::minMaxLoc(Distance(raw), nullptr, &r);
@@ -403,7 +454,15 @@ std::optional<HandObservation> DescribeHand(const cv::Mat& mask, const cv::Rect&
   HandShapeParams clean_params = params;
   if (params.closing_kernel_px > 3) clean_params.closing_kernel_px = internal::ClosingKernelFor(raw, params.closing_kernel_px);
   cv::Mat work = CleanPadded(raw, clean_params);
-  cv::Mat dist = Distance(work);
+  // The exact distances only where the maximum and its plateau can be (DistanceNearMax), from the
+  // city-block transform, which the erosion centre below needs anyway.
+  const bool small = std::min(work.rows, work.cols) < 2 * 255;
+  cv::Mat l1 = CityBlock(work);
+  const auto Exact = [&](std::initializer_list<cv::Point> keep) {
+    return small ? DistanceNearMax(work, l1, params.dt_plateau_fraction, keep)
+                 : internal::NearMaxDistance{Distance(work), cv::Rect(0, 0, work.cols, work.rows)};
+  };
+  internal::NearMaxDistance dist = Exact({});
   PalmCenter dt = MaxOfDistance(dist, params.dt_plateau_fraction);
   if (!dt.found) return std::nullopt;
 
@@ -486,11 +545,17 @@ std::optional<HandObservation> DescribeHand(const cv::Mat& mask, const cv::Rect&
     cv::connectedComponents(work, labels, 8, CV_32S);
     const int keep = labels.at<int>(cv::Point(static_cast<int>(dt.px.x), static_cast<int>(dt.px.y)));
     if (keep > 0) cv::compare(labels, keep, work, cv::CMP_EQ);
-    dist = Distance(work);
+    l1 = CityBlock(work);
+  }
+  auto [erosion, erosion_pixel] = ErosionCenterOfL1(l1, params.erosion_stop_fraction);
+  if (hand.wrist_found) {
+    dist = erosion.found ? Exact({erosion_pixel}) : Exact({});
     const PalmCenter again = MaxOfDistance(dist, params.dt_plateau_fraction);
     if (again.found) dt = again;
+  } else if (erosion.found && dist.At(erosion_pixel) == 0) {
+    dist = Exact({erosion_pixel});  // the erosion centre is no candidate of the maximum (0 = not computed)
   }
-  const PalmCenter erosion = ErosionCenterPadded(work, dist, params.erosion_stop_fraction);
+  if (erosion.found) erosion.radius_px = dist.At(erosion_pixel);
   const PalmCenter& chosen = params.palm_center == PalmCenterMethod::kErosion && erosion.found ? erosion : dt;
 
   // Tight box of what is left.

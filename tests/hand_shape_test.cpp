@@ -358,6 +358,67 @@ TEST(HandShape, EmptyAndInvalidInput) {
   EXPECT_FALSE(PalmCenterMethodFromString("centroid").has_value());
 }
 
+// The exact distances near the maximum, from the transform of the candidates' box alone, are the
+// whole transform's: the maximum, every pixel of the plateau (what MaxOfDistance reads) and the
+// kept pixels, on the shapes of the closing-kernel test plus ones with a long arm and two blobs
+// (the box is then much smaller than the mask's).
+TEST(HandShape, DistancesNearTheMaximumAreTheWholeTransforms) {
+  cv::RNG rng(13);
+  int smaller = 0;
+  for (int i = 0; i < 300; ++i) {
+    cv::Mat raw(120, 140, CV_8UC1, cv::Scalar(0));
+    const cv::Point2f c(60 + rng.uniform(-3.f, 3.f), 60 + rng.uniform(-3.f, 3.f));
+    const float a = rng.uniform(2.f, 30.f), b = rng.uniform(2.f, 30.f), angle = rng.uniform(0.f, 180.f);
+    switch (i % 4) {
+      case 0: cv::ellipse(raw, cv::RotatedRect(c, {2 * a, 2 * b}, angle), cv::Scalar(255), cv::FILLED); break;
+      case 1: {
+        cv::Point2f corners[4];
+        cv::RotatedRect(c, {2 * a, 2 * b}, angle).points(corners);
+        std::vector<cv::Point> poly(corners, corners + 4);
+        cv::fillConvexPoly(raw, poly, cv::Scalar(255));
+        break;
+      }
+      case 2: cv::line(raw, {10, 10}, {110, 110}, cv::Scalar(255), int(a)); break;
+      default:  // a palm with an arm to the border, and a second blob
+        cv::circle(raw, c, int(a) + 4, cv::Scalar(255), cv::FILLED);
+        cv::line(raw, c, {138, int(c.y)}, cv::Scalar(255), std::max(2, int(b)));
+        cv::circle(raw, {20, 100}, int(b / 2) + 2, cv::Scalar(255), cv::FILLED);
+        break;
+    }
+    raw.row(0).setTo(0), raw.row(raw.rows - 1).setTo(0), raw.col(0).setTo(0), raw.col(raw.cols - 1).setTo(0);
+    cv::Mat full;
+    cv::distanceTransform(raw, full, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
+    double max_full = 0;
+    cv::minMaxLoc(full, nullptr, &max_full);
+    const cv::Mat l1 = internal::CityBlock(raw);
+    ASSERT_EQ(l1.type(), CV_8U);
+    const cv::Point keep(int(c.x) + 1, int(c.y));
+    for (const double plateau : {0.5, 0.9, 1.0}) {
+      const internal::NearMaxDistance near = internal::DistanceNearMax(raw, l1, plateau, {keep});
+      double max_near = 0;
+      cv::minMaxLoc(near.dist, nullptr, &max_near);
+      ASSERT_EQ(max_near, max_full) << "shape " << i;
+      const float threshold = static_cast<float>(max_full * plateau) - 1e-4f;
+      int computed = 0;
+      for (int r = 0; r < raw.rows; ++r) {
+        for (int col = 0; col < raw.cols; ++col) {
+          const float f = full.at<float>(r, col), n = near.At({col, r});
+          if (f >= threshold) {
+            ASSERT_EQ(n, f) << "plateau pixel " << col << "," << r << " shape " << i;
+          }
+          if (n != 0) {
+            ASSERT_EQ(n, f) << "computed pixel " << col << "," << r << " shape " << i;
+          }
+          computed += n != 0;
+        }
+      }
+      ASSERT_EQ(near.At(keep), full.at<float>(keep)) << "shape " << i;
+      smaller += computed < cv::countNonZero(raw);
+    }
+  }
+  EXPECT_GT(smaller, 600);  // most of the time only part of the mask is computed
+}
+
 // The closing kernel from the bracketing city-block transform is the one the exact transform
 // gives, on palms of every size around the kernel's steps (radius 12.5 px for 5, 17.5 for 7) and
 // on shapes where the two transforms differ most (thin diagonal bars, squares).

@@ -2,6 +2,8 @@
 
 // Internal pieces of hand_shape.cpp that tests check directly.
 
+#include <initializer_list>
+
 #include <opencv2/core.hpp>
 
 namespace rgbdhand::internal {
@@ -11,5 +13,31 @@ namespace rgbdhand::internal {
 /// distance to the background, so that closing does not bridge the gaps between the fingers of a
 /// small (far) hand. Computed from the cheap city-block transform wherever that decides it.
 int ClosingKernelFor(const cv::Mat& raw, int kernel_px);
+
+/// The exact city-block (L1) distance transform of a padded mask (0 / non-zero, a background
+/// border all round): 8-bit, exact while a distance cannot reach 255 (an L1 distance inside the
+/// mask is at most half its smaller side), or 32-bit integers for larger masks.
+cv::Mat CityBlock(const cv::Mat& padded);
+
+/// Distances over a box of an image: `dist` (CV_32F) is box-sized; 0 outside the box.
+struct NearMaxDistance {
+  cv::Mat dist;
+  cv::Rect box;
+  float At(cv::Point p) const { return box.contains(p) ? dist.at<float>(p - box.tl()) : 0.f; }
+};
+
+/// The exact Euclidean distances (CV_32F, cv::DIST_MASK_PRECISE) of a padded mask where its maximum
+/// and the plateau of near-maximal values (>= `plateau` x maximum) can lie, and at the `keep`
+/// pixels; 0 elsewhere (the box bounds them). `l1` is CityBlock(padded). Pixel by pixel D2 <= D1 <= sqrt(2) D2, so the
+/// maximum of D2 is at least max D1 / sqrt(2), and a plateau pixel has D1 >= D2 >= plateau x max D1 /
+/// sqrt(2): only those pixels are candidates. A candidate's nearest background pixel lies within
+/// D2 <= max D1 of it, so the exact transform of the candidates' box grown by max D1 + 1 gives
+/// their distances exactly (the precise transform is the distance to the nearest background pixel
+/// of the image it is given); on a hand that box is its core, a fraction of the mask's box. The
+/// float distances are correctly rounded square roots of whole squared distances, so they never
+/// exceed D1; the candidates' bound keeps a margin for that rounding and for a plateau threshold
+/// 1e-4 below plateau x maximum.
+NearMaxDistance DistanceNearMax(const cv::Mat& padded, const cv::Mat& l1, double plateau,
+                                std::initializer_list<cv::Point> keep = {});
 
 }  // namespace rgbdhand::internal
