@@ -358,6 +358,31 @@ TEST(HandShape, EmptyAndInvalidInput) {
   EXPECT_FALSE(PalmCenterMethodFromString("centroid").has_value());
 }
 
+// One random test shape of `kind` drawn into `raw` (255 on 0): 0 an ellipse, 1 a rotated
+// rectangle, 2 a thick diagonal bar, 3 a palm with an arm to the right border and a second blob;
+// half axes from `min_size` to 30 px around a centre near (60, 60), which is returned.
+cv::Point2f DrawTestShape(cv::Mat& raw, cv::RNG& rng, int kind, float min_size) {
+  const cv::Point2f c(60 + rng.uniform(-3.f, 3.f), 60 + rng.uniform(-3.f, 3.f));
+  const float a = rng.uniform(min_size, 30.f), b = rng.uniform(min_size, 30.f), angle = rng.uniform(0.f, 180.f);
+  switch (kind) {
+    case 0: cv::ellipse(raw, cv::RotatedRect(c, {2 * a, 2 * b}, angle), cv::Scalar(255), cv::FILLED); break;
+    case 1: {
+      cv::Point2f corners[4];
+      cv::RotatedRect(c, {2 * a, 2 * b}, angle).points(corners);
+      std::vector<cv::Point> poly(corners, corners + 4);
+      cv::fillConvexPoly(raw, poly, cv::Scalar(255));
+      break;
+    }
+    case 2: cv::line(raw, {10, 10}, {110, 110}, cv::Scalar(255), int(a)); break;
+    default:
+      cv::circle(raw, c, int(a) + 4, cv::Scalar(255), cv::FILLED);
+      cv::line(raw, c, {raw.cols - 2, int(c.y)}, cv::Scalar(255), std::max(2, int(b)));
+      cv::circle(raw, {20, 100}, int(b / 2) + 2, cv::Scalar(255), cv::FILLED);
+      break;
+  }
+  return c;
+}
+
 // The exact distances near the maximum, from the transform of the candidates' box alone, are the
 // whole transform's: the maximum, every pixel of the plateau (what MaxOfDistance reads) and the
 // kept pixels, on the shapes of the closing-kernel test plus ones with a long arm and two blobs
@@ -367,24 +392,7 @@ TEST(HandShape, DistancesNearTheMaximumAreTheWholeTransforms) {
   int smaller = 0;
   for (int i = 0; i < 300; ++i) {
     cv::Mat raw(120, 140, CV_8UC1, cv::Scalar(0));
-    const cv::Point2f c(60 + rng.uniform(-3.f, 3.f), 60 + rng.uniform(-3.f, 3.f));
-    const float a = rng.uniform(2.f, 30.f), b = rng.uniform(2.f, 30.f), angle = rng.uniform(0.f, 180.f);
-    switch (i % 4) {
-      case 0: cv::ellipse(raw, cv::RotatedRect(c, {2 * a, 2 * b}, angle), cv::Scalar(255), cv::FILLED); break;
-      case 1: {
-        cv::Point2f corners[4];
-        cv::RotatedRect(c, {2 * a, 2 * b}, angle).points(corners);
-        std::vector<cv::Point> poly(corners, corners + 4);
-        cv::fillConvexPoly(raw, poly, cv::Scalar(255));
-        break;
-      }
-      case 2: cv::line(raw, {10, 10}, {110, 110}, cv::Scalar(255), int(a)); break;
-      default:  // a palm with an arm to the border, and a second blob
-        cv::circle(raw, c, int(a) + 4, cv::Scalar(255), cv::FILLED);
-        cv::line(raw, c, {138, int(c.y)}, cv::Scalar(255), std::max(2, int(b)));
-        cv::circle(raw, {20, 100}, int(b / 2) + 2, cv::Scalar(255), cv::FILLED);
-        break;
-    }
+    const cv::Point2f c = DrawTestShape(raw, rng, i % 4, 2.f);
     raw.row(0).setTo(0), raw.row(raw.rows - 1).setTo(0), raw.col(0).setTo(0), raw.col(raw.cols - 1).setTo(0);
     cv::Mat full;
     cv::distanceTransform(raw, full, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
@@ -427,19 +435,7 @@ TEST(HandShape, ClosingKernelIsTheOneTheExactPalmRadiusGives) {
   int exact_needed = 0, cheap = 0;
   for (int i = 0; i < 300; ++i) {
     cv::Mat raw(120, 120, CV_8UC1, cv::Scalar(0));  // a zero border all round, as DescribeHand pads
-    const cv::Point2f c(60 + rng.uniform(-3.f, 3.f), 60 + rng.uniform(-3.f, 3.f));
-    const float a = rng.uniform(4.f, 30.f), b = rng.uniform(4.f, 30.f), angle = rng.uniform(0.f, 180.f);
-    switch (i % 3) {
-      case 0: cv::ellipse(raw, cv::RotatedRect(c, {2 * a, 2 * b}, angle), cv::Scalar(255), cv::FILLED); break;
-      case 1: {
-        cv::Point2f corners[4];
-        cv::RotatedRect(c, {2 * a, 2 * b}, angle).points(corners);
-        std::vector<cv::Point> poly(corners, corners + 4);
-        cv::fillConvexPoly(raw, poly, cv::Scalar(255));
-        break;
-      }
-      default: cv::line(raw, {10, 10}, {110, 110}, cv::Scalar(255), int(a)); break;
-    }
+    DrawTestShape(raw, rng, i % 3, 4.f);
     cv::Mat dist;
     cv::distanceTransform(raw, dist, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
     double r = 0;
