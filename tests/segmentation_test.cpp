@@ -129,6 +129,31 @@ TEST(SegmentationScenes, TwoHandsOfOnePerson) {
   EXPECT_LE(m.pred, 6);
 }
 
+// Issue 5 regression: the second hand raised beside the head with its forearm leaning towards the
+// camera (`synth --frames 200 --seed 3 --hands 2 --people 1`, frames 65..79). The forearm is the
+// nearest point of what is left after the first hand; before the second candidate moved to its
+// arm's end like the first, the forearm was reported and the raised hand missed in all 15 frames.
+TEST(SegmentationScenes, Regression_5_SecondHandAtTheEndOfAForearmLeaningForward) {
+  SynthParams p;
+  p.frames = 200;
+  p.hands_per_person = 2;
+  p.people = 1;
+  const SynthSequence seq(p, FastKinect(), 3);
+  const HandSegmenter seg;
+  int found = 0;
+  for (int i = 65; i < 80; i += 2) {
+    const SynthFrame f = seq.Render(i);
+    const SegmentationResult r = seg.Segment(f.frame);
+    Match m;
+    Score(f, r, m);
+    EXPECT_EQ(m.gt, 2) << "frame " << i;
+    EXPECT_EQ(m.found, 2) << "frame " << i;
+    EXPECT_EQ(m.pred, 2) << "frame " << i;
+    found += m.found;
+  }
+  EXPECT_EQ(found, 16);
+}
+
 TEST(SegmentationScenes, TwoPeopleOneHandEach) {
   const SynthSequence seq(Scene(1, 2, 1.5, 2.2), FastKinect(), 21);
   const HandSegmenter seg;

@@ -231,6 +231,21 @@ TEST(SkinCli, TrainEvalAndDetectRoundTrip) {
   const int64_t pixels = 3 * 64 * 48;
   for (const auto& row : j["rows"]) {
     EXPECT_EQ(row["tp"].get<int64_t>() + row["fp"].get<int64_t>() + row["fn"].get<int64_t>() + row["tn"].get<int64_t>(), pixels);
+    // Per image, in manifest order: the counts add up to the row's, the F1s average to its meanF1.
+    ASSERT_EQ(row["per_image"].size(), 3u);
+    int64_t tp = 0, fp = 0;
+    double f1 = 0;
+    for (const auto& im : row["per_image"]) {
+      EXPECT_EQ(im["tp"].get<int64_t>() + im["fp"].get<int64_t>() + im["fn"].get<int64_t>() + im["tn"].get<int64_t>(), 64 * 48);
+      tp += im["tp"].get<int64_t>();
+      fp += im["fp"].get<int64_t>();
+      f1 += im["f1"].get<double>();
+      EXPECT_FALSE(im["sample"].get<bool>());  // no face in these images, no --sample
+    }
+    EXPECT_EQ(tp, row["tp"].get<int64_t>());
+    EXPECT_EQ(fp, row["fp"].get<int64_t>());
+    EXPECT_NEAR(f1 / 3, row["mean_image_f1"].get<double>(), 1e-12);
+    EXPECT_EQ(row["per_image"][0]["id"], "s0");
   }
 
   r = RunCli("-q eval skin --manifest " + Q(dir / "test" / "manifest.csv") + " --method fix,maxmin --sweep --sample 0,0,5,5");

@@ -109,7 +109,7 @@ struct CandidateParams {
                                      ///< point after a region that is not hand-like); 1..10.
   double arm_exclusion_m = 0.35;     ///< The second hand is not on the first one's arm: the arm grown from
                                      ///< the first hand over smooth depth within this radius, metres; > 0.
-  double arm_end_gap_m = 0.12;       ///< Metric: the first candidate moves to the end of its arm when that
+  double arm_end_gap_m = 0.12;       ///< Metric: a candidate (either hand) moves to the end of its arm when that
                                      ///< end is this much farther from the body's centre; > 0.
   double max_below_top_m = 0.8;      ///< Metric: a hand is at most this far below the top of its person
                                      ///< (raised hands; the hanging hand is not reported); > 0.

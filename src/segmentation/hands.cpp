@@ -802,6 +802,10 @@ class Segmentation {
       }
     }
     std::optional<HandCandidate> second = Nearest(view, excluded, skin, true, second_protrusion);
+    // The second hand's nearest point can be its forearm too (a hand raised beside the head, the
+    // forearm leaning towards the camera): the same move to the arm's end as the first's. Its front
+    // part is not the first hand's (that one is excluded above), so the end is not the first hand.
+    if (second && s_.metric && skin.empty()) ToArmEnd(view, *second);
     if (!second || !HighEnough(person, *second)) return;
     std::optional<HandObservation> h2 = Describe(*second, nullptr);
     if (!h2) return;
