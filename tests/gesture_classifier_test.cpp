@@ -242,6 +242,22 @@ TEST(GestureCli, MissingFileInManifestIsNamed) {
   EXPECT_FALSE(std::filesystem::exists(dir / "m.yml"));
 }
 
+// `eval fingertips --dump DIR` makes its folder before rendering (it used to fail only at the first
+// picture, after minutes of work), and a folder that cannot be made is an error at once.
+TEST(GestureCli, FingertipsDumpFolderIsMadeFirst) {
+  test::TempDir dir("gesture_cli_dump");
+  const std::filesystem::path blocker = dir / "file";
+  std::ofstream(blocker) << "x";
+  const test::CliResult bad = test::RunCli("--quiet eval fingertips --frames 2 --train-frames 0 --dump " +
+                                           test::ShellQuote(blocker / "sub"));
+  EXPECT_EQ(bad.code, 3) << bad.out;
+  EXPECT_NE(bad.out.find("--dump: cannot make the folder"), std::string::npos) << bad.out;
+  const test::CliResult ok = test::RunCli("--quiet eval fingertips --frames 2 --train-frames 0 --dump " +
+                                          test::ShellQuote(dir / "new" / "dump"));
+  EXPECT_EQ(ok.code, 0) << ok.out;
+  EXPECT_TRUE(std::filesystem::is_directory(dir / "new" / "dump"));
+}
+
 TEST(GestureCli, TrainEvalAndKfoldOnCrops) {
   test::TempDir dir("gesture_cli");
   WriteCropManifest(dir, false);

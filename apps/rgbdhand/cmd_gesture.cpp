@@ -1,5 +1,6 @@
 // rgbdhand curve / train gestures / eval gestures / eval fingertips (issue 6; docs/gestures.md).
 
+#include <filesystem>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -710,6 +711,12 @@ std::string PoseSpread(const std::vector<SynthHand>& hands) {
 
 void RunTips(const TipOptions& o, const GlobalOptions& g) {
   if (o.pose != "free" && o.pose != "person") throw UsageError("--pose must be free or person");
+  // Made before the rendering, so that a folder that cannot be made fails now, not minutes later.
+  if (!o.dump.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(o.dump, ec);
+    if (ec) throw IoError("--dump: cannot make the folder " + o.dump + ": " + ec.message());
+  }
   GestureClassifierParams params;
   ApplyFeatureOptions(o.features, params);
   const auto kinds = ParseClassifiers(o.classifier);
