@@ -9,6 +9,7 @@
 
 #include "rgbdhand/error.h"
 #include "rgbdhand/skin.h"
+#include "skin/skin_internal.h"
 
 namespace rgbdhand {
 namespace {
@@ -136,6 +137,39 @@ TEST(SkinAdaptiveThreshold, DesignedLikelihoodMap) {
   std::fill(v2.begin() + 100, v2.begin() + 102, 0.2f);
   EXPECT_NEAR(AdaptiveLikelihoodThreshold(cv::Mat(v2, true).reshape(1, 20), 0.65, 0.05, 0.1), 0.15, 1e-9);
   EXPECT_THROW(AdaptiveLikelihoodThreshold(cv::Mat(), 0.65, 0.05, 0.1), InvalidArgument);
+}
+
+// The forest's per-image threshold: votes of a skin region (0.95), a wall rated half skin (0.6)
+// and background (0.02). From 0.9 down to 0.5 the area first stays still (0.9 -> 0.85), so 0.85
+// is chosen and the wall is left out; sure_skin and sure_background move out of its way. Off (0),
+// the parameters come back unchanged.
+TEST(SkinForestAdaptive, ThresholdRisesAboveAWallOfMiddleVotes) {
+  cv::Mat votes(40, 50, CV_32F, cv::Scalar(0.02f));
+  votes(cv::Rect(0, 0, 50, 16)).setTo(0.6f);    // the wall: 40 %
+  votes(cv::Rect(10, 20, 20, 20)).setTo(0.95f);  // the skin: 20 %
+  ForestSkinParams p;
+  p.adaptive_max = 0.9;
+  ASSERT_TRUE(p.Validate().empty());
+  const ForestSkinParams q = internal::ForestParamsForImage(votes, p);
+  EXPECT_NEAR(q.threshold, 0.85, 1e-9);
+  EXPECT_GT(q.sure_skin, q.threshold);
+  EXPECT_LT(q.sure_background, q.threshold);
+  EXPECT_TRUE(q.Validate().empty());
+  EXPECT_EQ(cv::countNonZero(votes >= float(q.threshold)), 400);
+  EXPECT_EQ(cv::countNonZero(votes >= float(p.threshold)), 400 + 800);
+  // All votes high (a close-up of skin): the threshold goes up to sure_skin's default, which moves.
+  const ForestSkinParams all = internal::ForestParamsForImage(cv::Mat(8, 8, CV_32F, cv::Scalar(0.97f)), p);
+  EXPECT_NEAR(all.threshold, 0.85, 1e-9);
+  EXPECT_TRUE(all.Validate().empty());
+  p.adaptive_max = 0;
+  const ForestSkinParams off = internal::ForestParamsForImage(votes, p);
+  EXPECT_EQ(off.threshold, p.threshold);
+  EXPECT_EQ(off.sure_skin, p.sure_skin);
+  EXPECT_EQ(off.sure_background, p.sure_background);
+  for (double bad : {0.4, 0.5, 1.0, -0.1}) {
+    p.adaptive_max = bad;
+    EXPECT_FALSE(p.Validate().empty()) << bad;
+  }
 }
 
 TEST(SkinYcbcr, DetectsGaussianCentreAndReportsThreshold) {

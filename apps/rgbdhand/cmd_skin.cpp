@@ -29,6 +29,7 @@ struct DetectorOptions {
   double w1 = 1.0, w2 = 1.0;
   double theta = 0.0;
   double forest_threshold = 0.5;
+  double forest_adaptive = 0;
   int grabcut = 3;
   double hue_min = 0.03, hue_max = 0.128;
   bool no_post = false;
@@ -49,6 +50,11 @@ void AddDetectorOptions(CLI::App& cmd, DetectorOptions& o) {
       ->capture_default_str();
   cmd.add_option("--forest-threshold", o.forest_threshold, "forest: skin where the mean vote >= this, in (0, 1)")
       ->capture_default_str();
+  cmd.add_option("--forest-adaptive", o.forest_adaptive,
+                 "forest: per-image threshold by the adaptive rule (as ycbcr's) on the votes, from this value down to "
+                 "--forest-threshold in steps of 0.05; 0 = off. Helps wide views with skin-coloured walls, costs "
+                 "close-ups badly (docs/skin.md); try 0.9 for wide views of people")
+      ->capture_default_str();
   cmd.add_option("--grabcut", o.grabcut, "forest: GrabCut refinement iterations per image; 0 = off")
       ->capture_default_str();
   cmd.add_option("--hue-min", o.hue_min, "hsv: lower hue bound, [0, 1]")->capture_default_str();
@@ -66,6 +72,7 @@ SkinParams MakeParams(SkinMethod method, const DetectorOptions& o) {
   p.histogram.theta = o.theta;
   p.forest.threshold = o.forest_threshold;
   p.forest.grabcut_iterations = o.grabcut;
+  p.forest.adaptive_max = o.forest_adaptive;
   p.hsv.hue_min = o.hue_min;
   p.hsv.hue_max = o.hue_max;
   if (o.no_post) p.post = SkinPostParams{.open_px = 0, .close_px = 0, .min_blob_fraction = 0.0};

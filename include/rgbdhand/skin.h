@@ -107,6 +107,13 @@ struct ForestSkinParams {
   int grabcut_iterations = 3;
   double sure_skin = 0.9;        ///< (threshold, 1]
   double sure_background = 0.1;  ///< [0, threshold)
+  /// Per-image threshold, off when 0: the adaptive rule of `ycbcr` (AdaptiveLikelihoodThreshold) on
+  /// this image's votes, from adaptive_max down to `threshold` in steps of 0.05, so the threshold only
+  /// rises (sure_skin and sure_background move out of its way). It drops plain walls and backdrops
+  /// whose votes sit in a band of their own (ECU: F1 0.743 -> 0.788) but costs close-ups recall
+  /// (SFA 0.889 -> 0.862, Abdomen 0.863 -> 0.681), so it is off by default (docs/skin.md).
+  /// 0 or in (threshold, 0.99].
+  double adaptive_max = 0;
   std::vector<std::string> Validate() const;
 };
 

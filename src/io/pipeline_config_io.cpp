@@ -131,6 +131,7 @@ void Visit(V& v, SkinParams& p) {
     v.Field("grabcut_iterations", p.forest.grabcut_iterations);
     v.Field("sure_skin", p.forest.sure_skin);
     v.Field("sure_background", p.forest.sure_background);
+    v.Field("adaptive_max", p.forest.adaptive_max);
   });
   v.Section("post", "", [&] {
     v.Field("open_px", p.post.open_px);

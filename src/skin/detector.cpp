@@ -125,6 +125,15 @@ cv::Mat ApplyColourTable(const cv::Mat& bgr, const std::vector<uint8_t>& table) 
   return out;
 }
 
+ForestSkinParams ForestParamsForImage(const cv::Mat& votes, const ForestSkinParams& p) {
+  if (p.adaptive_max <= 0) return p;
+  ForestSkinParams out = p;
+  out.threshold = AdaptiveLikelihoodThreshold(votes, p.adaptive_max, p.threshold, 0.05);
+  out.sure_skin = std::max(p.sure_skin, std::min(1.0, out.threshold + 0.01));
+  out.sure_background = std::min(p.sure_background, out.threshold - 0.01);
+  return out;
+}
+
 cv::Mat HistogramLogRatio(const SkinModel& model) {
   const int n = model.bins * model.bins * model.bins;
   cv::Mat out(n, 1, CV_32F);
@@ -367,7 +376,7 @@ SkinResult SkinDetector::Detect(const cv::Mat& bgr, const SkinSample& sample) co
       cv::Mat votes;
       fm.forest->predict(features, votes);
       cv::Mat prob = votes.reshape(1, work.rows);
-      const ForestSkinParams& fp = params_.forest;
+      const ForestSkinParams fp = internal::ForestParamsForImage(prob, params_.forest);
       if (fp.grabcut_iterations > 0) prob = RefineByGrabCut(work, prob, fp);
       if (work.size() != bgr.size()) cv::resize(prob, prob, bgr.size(), 0, 0, cv::INTER_LINEAR);
       raw = cv::Mat(bgr.size(), CV_8UC1);

@@ -116,6 +116,9 @@ std::vector<std::string> ForestSkinParams::Validate() const {
   if (grabcut_iterations < 0) out.push_back("grabcut_iterations must be >= 0");
   if (!(sure_skin > threshold && sure_skin <= 1)) out.push_back("sure_skin must be in (threshold, 1]");
   if (!(sure_background >= 0 && sure_background < threshold)) out.push_back("sure_background must be in [0, threshold)");
+  if (!(adaptive_max == 0 || (adaptive_max > threshold && adaptive_max <= 0.99))) {
+    out.push_back("forest adaptive_max must be 0 (off) or in (threshold, 0.99]");
+  }
   return out;
 }
 

@@ -34,4 +34,9 @@ constexpr int kForestFeatureCount = 22;
 double PickAdaptiveThreshold(const std::vector<double>& thresholds, const std::vector<double>& areas);
 std::vector<double> AdaptiveThresholdSteps(double start, double min, double step);
 
+/// The forest's parameters for one image: `p` itself when p.adaptive_max is 0; else the threshold
+/// chosen on `votes` (CV_32FC1) by the adaptive rule from p.adaptive_max down to p.threshold, with
+/// sure_skin at least 0.01 above it and sure_background at least 0.01 below it.
+ForestSkinParams ForestParamsForImage(const cv::Mat& votes, const ForestSkinParams& p);
+
 }  // namespace rgbdhand::internal
