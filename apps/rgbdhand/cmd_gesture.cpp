@@ -1,10 +1,10 @@
 // rgbdhand curve / train gestures / eval gestures / eval fingertips (issue 6; docs/gestures.md).
 
-#include <filesystem>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <map>

@@ -206,7 +206,6 @@ struct Row {
   int images = 0;
   int no_sample = 0;
   std::vector<SkinConfusion> per_image;  ///< In manifest order.
-  std::vector<bool> sampled;             ///< Whether image i had a skin sample (face or --sample).
 };
 
 void PrintTable(const std::vector<Row>& rows, const std::string& manifest) {
@@ -313,7 +312,6 @@ void RunEval(const EvalOptions& o, const GlobalOptions& g) {
         }
         const SkinConfusion c = CompareSkinMasks(predicted, images[i].mask);
         row.per_image.push_back(c);
-        row.sampled.push_back(samples[i].region.has_value());
         row.total += c;
         f1_sum += c.F1();
         p.Update(++done);
@@ -352,7 +350,7 @@ void RunEval(const EvalOptions& o, const GlobalOptions& g) {
       for (size_t i = 0; i < r.per_image.size(); ++i) {
         const SkinConfusion& c = r.per_image[i];
         x["per_image"].push_back({{"id", entries[i].id}, {"tp", c.tp}, {"fp", c.fp}, {"fn", c.fn}, {"tn", c.tn},
-                                  {"f1", c.F1()}, {"sample", bool(r.sampled[i])}});
+                                  {"f1", c.F1()}, {"sample", samples[i].region.has_value()}});
       }
       j["rows"].push_back(x);
     }
@@ -423,7 +421,9 @@ void AddSkinCommands(CLI::App& app, const GlobalOptions& g) {
     cmd->add_option("--sample", o->det.sample, "Use this region x,y,width,height as every image's skin sample");
     AddDetectorOptions(*cmd, o->det);
     cmd->add_flag("--sweep", o->sweep, "Dynamic methods: one row per (w1, w2) in {0.1, 1, 1.5, 2, 3, 4}^2");
-    cmd->add_flag("--json", o->json, "Print JSON instead of the table: per method the totals, and per_image: one {id, tp, fp, fn, tn, f1, sample} per manifest row");
+    cmd->add_flag("--json", o->json,
+                  "Print JSON instead of the table: per method the totals, and per_image: one "
+                  "{id, tp, fp, fn, tn, f1, sample} per manifest row");
     cmd->add_option("--limit", o->limit, "Use at most this many images; 0 = all")->capture_default_str();
     cmd->callback([o, &g] { RunEval(*o, g); });
   }

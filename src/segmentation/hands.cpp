@@ -72,6 +72,10 @@ struct PersonView {
   mutable bool front_made = false;
   mutable double front_threshold = -1;
   mutable FrontParts front;
+  // The body's centre (see BodyCentre), made once for both hands' arm-end searches; nullopt when
+  // the person has no pixel near its median depth.
+  mutable bool body_made = false;
+  mutable std::optional<cv::Point3d> body;
 };
 
 class Segmentation {
@@ -586,6 +590,28 @@ class Segmentation {
     return h;
   }
 
+  // Body centre: centroid of the person's pixels near its median depth (every second row and
+  // column), made once per person view.
+  const std::optional<cv::Point3d>& BodyCentre(const PersonView& v) const {
+    if (v.body_made) return v.body;
+    v.body_made = true;
+    const Person& person = *v.person;
+    const Geometry g{s_};
+    cv::Point3d sum(0, 0, 0);
+    int nb = 0;
+    const double band = s_.Units(0.15, 10);
+    for (int r = 0; r < v.robust.rows; r += 2) {
+      const uint16_t* d = v.robust.ptr<uint16_t>(r);
+      for (int c = 0; c < v.robust.cols; c += 2) {
+        if (!d[c] || std::abs(d[c] - person.depth_units) > band) continue;
+        sum += g.At(c + person.bbox_px.x, r + person.bbox_px.y, d[c]);
+        ++nb;
+      }
+    }
+    if (nb > 0) v.body = sum * (1.0 / nb);
+    return v.body;
+  }
+
   // The nearest point of an arm reaching towards the camera can be its elbow or forearm. The hand
   // is the arm's end: the point of the candidate's front part (pixels in front of the body) farthest
   // from the body's centre. When that end is clearly farther out than the candidate, the candidate
@@ -604,20 +630,9 @@ class Segmentation {
     // The loops over the component visit only its box (the same pixels, in the same order).
     const cv::Rect own_box = cv::boundingRect(cc.labels == own) + cc.roi.tl();
     const Geometry g{s_};
-    // Body centre: centroid of the person's pixels near its median depth.
-    cv::Point3d body(0, 0, 0);
-    int nb = 0;
-    const double band = s_.Units(0.15, 10);
-    for (int r = 0; r < v.robust.rows; r += 2) {
-      const uint16_t* d = v.robust.ptr<uint16_t>(r);
-      for (int c = 0; c < v.robust.cols; c += 2) {
-        if (!d[c] || std::abs(d[c] - person.depth_units) > band) continue;
-        body += g.At(c + person.bbox_px.x, r + person.bbox_px.y, d[c]);
-        ++nb;
-      }
-    }
-    if (nb == 0) return;
-    body *= 1.0 / nb;
+    const std::optional<cv::Point3d> body_centre = BodyCentre(v);
+    if (!body_centre) return;
+    const cv::Point3d body = *body_centre;
     double far2 = -1;
     cv::Point far_px;
     for (int r = own_box.y; r < own_box.br().y; ++r) {
