@@ -219,9 +219,11 @@ TEST(Objects, FeaturesHaveFixedLengthAndAreRotationNormalised) {
     EXPECT_EQ(static_cast<int>(f.size()), fp.Length());
     return f;
   };
-  auto dist = [](const std::vector<float>& a, const std::vector<float>& b) {
+  const size_t scalars = static_cast<size_t>(p.ScalarCount());
+  ASSERT_EQ(scalars, 13u);  // 6 metric + 7 shape
+  auto dist = [&](const std::vector<float>& a, const std::vector<float>& b) {
     double s = 0;
-    for (size_t i = 0; i + 6 < a.size(); ++i) s += (a[i] - b[i]) * (a[i] - b[i]);  // HOG part
+    for (size_t i = 0; i + scalars < a.size(); ++i) s += (a[i] - b[i]) * (a[i] - b[i]);  // HOG part
     return std::sqrt(s);
   };
   ObjectFeatureParams fixed = p;
@@ -232,7 +234,124 @@ TEST(Objects, FeaturesHaveFixedLengthAndAreRotationNormalised) {
   const auto other = features(0, p, true);
   EXPECT_LT(dist(up, rolled), dist(up, other)) << "a rolled box is nearer to the box than a flat disc is";
   // The metric part does not depend on the roll either.
-  EXPECT_NEAR(up[static_cast<size_t>(n - 6)], rolled[static_cast<size_t>(n - 6)], 0.012);
+  EXPECT_NEAR(up[static_cast<size_t>(n - 13)], rolled[static_cast<size_t>(n - 13)], 0.012);
+}
+
+// The shape values (the last 7): solidity, holes, deepest concavity, plane RMS (m), plane RMS over
+// the size, bulge along the region's major and minor axes (m; negative = towards the camera).
+std::vector<float> ShapePart(const TestScene& t, const cv::Mat& mask) {
+  const auto d = ObjectFromMask(Ctx(t), mask, 1);
+  EXPECT_TRUE(d.has_value());
+  if (!d) return {};
+  const std::vector<float> f = ObjectFeatures(Ctx(t), *d, ObjectFeatureParams{});
+  return {f.end() - 7, f.end()};
+}
+
+TEST(Objects, ShapeFeaturesSeeHolesConcavitiesAndCurvature) {
+  const TestScene box = MakeScene({.forearm = false, .depth_m = 1.2});
+  const std::vector<float> plain = ShapePart(box, box.object_mask);
+  ASSERT_EQ(plain.size(), 7u);
+
+  EXPECT_GT(plain[0], 0.9) << "a box's face is convex";
+  EXPECT_EQ(plain[1], 0.f) << "and has no hole";
+  EXPECT_LT(plain[2], 0.08);
+  // A flat face (its side face shows as a column of pixels 3 cm behind it, off the optical axis).
+  EXPECT_LT(plain[3], 0.005);
+  EXPECT_LT(std::abs(plain[5]), 0.006);
+  EXPECT_LT(std::abs(plain[6]), 0.006);
+
+  const cv::Rect b = cv::boundingRect(box.object_mask);
+  cv::Mat ring = box.object_mask.clone();  // a handle's ring: a hole inside the outline
+  ring(cv::Rect(b.x + b.width / 3, b.y + b.height / 3, b.width / 3, b.height / 4)).setTo(0);
+  const std::vector<float> holed = ShapePart(box, ring);
+  EXPECT_GT(holed[1], 0.04);
+  EXPECT_LT(holed[1], 0.15);
+  cv::Mat notch = box.object_mask.clone();  // a C: cut from the left side to the middle
+  notch(cv::Rect(b.x, b.y + b.height / 3, b.width / 2, b.height / 3)).setTo(0);
+  const std::vector<float> c = ShapePart(box, notch);
+  EXPECT_LT(c[0], 0.85) << "solidity drops";
+  EXPECT_GT(c[2], 0.2) << "the notch is deep against the hull's size";
+  EXPECT_EQ(c[1], 0.f);
+
+  // An upright cylinder (r 4 cm, 16 cm high): curved across (the minor axis), straight along.
+  const TestScene cyl = MakeScene({.cylinder = true, .forearm = false, .depth_m = 1.2});
+  const std::vector<float> round = ShapePart(cyl, cyl.object_mask);
+
+  EXPECT_GT(round[3], 2 * plain[3]) << "a curved surface is off its plane";
+  EXPECT_GT(round[4], 2 * plain[4]);
+  EXPECT_LT(round[6], -0.02) << "bulges towards the camera across its axis (r = 4 cm)";
+  EXPECT_LT(std::abs(round[5]), 0.003) << "and not along it";
+}
+
+TEST(Objects, MirroredSceneGivesTheSameCropWhenTheHandSideIsNormalised) {
+  // The box right of the fist, and the same depth image mirrored (box left of the fist): with
+  // `mirror` the crops agree (the hand on the left in both); without, they are mirror images.
+  const TestScene t = MakeScene({.forearm = false, .depth_m = 1.2});
+  TestScene m = t;
+  cv::flip(t.depth, m.depth, 1);
+  cv::Mat object_mask;
+  cv::flip(t.object_mask, object_mask, 1);
+  const double w = t.depth.cols - 1;
+  auto crop = [&](const TestScene& s, const cv::Mat& mask, cv::Point2d hand_px, bool mirror) {
+    auto d = ObjectFromMask(Ctx(s), mask, 1);
+    EXPECT_TRUE(d.has_value());
+    EXPECT_FALSE(std::isfinite(d->hand_px.x)) << "a given mask has no hand";
+    d->hand_px = hand_px;
+    ObjectFeatureParams fp;
+    fp.mirror = mirror;
+    fp.normal_channel = false;  // the intrinsics' centre is not mid-image: normals differ a little
+    std::vector<float> f = ObjectFeatures(Ctx(s), *d, fp);
+    f.resize(f.size() - static_cast<size_t>(fp.ScalarCount()));
+    return f;
+  };
+  const cv::Point2d hand = t.hand.palm_center_px, hand_m(w - hand.x, hand.y);
+  auto dist = [](const std::vector<float>& a, const std::vector<float>& b) {
+    double s = 0;
+    for (size_t i = 0; i < a.size(); ++i) s += (a[i] - b[i]) * (a[i] - b[i]);
+    return std::sqrt(s);
+  };
+  const double with = dist(crop(t, t.object_mask, hand, true), crop(m, object_mask, hand_m, true));
+  const double without = dist(crop(t, t.object_mask, hand, false), crop(m, object_mask, hand_m, false));
+  EXPECT_LT(with, 0.25 * without) << with << " vs " << without;
+  EXPECT_GT(without, 0.5);
+}
+
+TEST(Objects, PartsCutOffByEdgeHolesAreAttached) {
+  // A handle 4 cm behind the box's back edge, two wall pixels from it (as a ToF sensor's edge holes
+  // leave it): depth continuity cannot reach it, attach_gap_px (off by default) does; a larger
+  // block there (an arm) is not attached.
+  const TestScene t = MakeScene({.depth_m = 1.2});
+  const cv::Rect b = cv::boundingRect(t.object_mask);
+  ushort back = 0;
+  for (int r = b.y; r < b.br().y; ++r)
+    for (int c = b.x; c < b.br().x; ++c)
+      if (t.object_mask.at<uint8_t>(r, c)) back = std::max(back, t.depth.at<ushort>(r, c));
+  auto with_block = [&](int rows, int cols) {
+    TestScene s = t;
+    s.depth = t.depth.clone();
+    const cv::Rect block(b.br().x + 2, b.y + b.height / 3, cols, rows);
+    s.depth(block).setTo(back + 40);
+    cv::Mat m = cv::Mat::zeros(t.depth.size(), CV_8UC1);
+    m(block).setTo(255);
+    return std::pair{s, m};
+  };
+  const auto [small, small_mask] = with_block(b.height / 3, 3);
+  ObjectSegmentParams off;
+  off.attach_gap_px = 0;
+  ObjectSegmentParams on;
+  on.attach_gap_px = 3;
+  const auto plain = SegmentHeldObject(Ctx(small), small.hand, off);
+  const auto joined = SegmentHeldObject(Ctx(small), small.hand, on);
+  ASSERT_TRUE(plain && joined);
+  const int block_px = cv::countNonZero(small_mask);
+  EXPECT_EQ(cv::countNonZero(FullMask(*plain, t.depth.size()) & small_mask), 0);
+  EXPECT_EQ(cv::countNonZero(FullMask(*joined, t.depth.size()) & small_mask), block_px);
+  EXPECT_GE(IoU(FullMask(*joined, t.depth.size()) & ~small_mask, t.object_mask), 0.8) << "the box is still there";
+
+  const auto [big, big_mask] = with_block(b.height, b.width / 2);
+  const auto not_joined = SegmentHeldObject(Ctx(big), big.hand, on);
+  ASSERT_TRUE(not_joined);
+  EXPECT_EQ(cv::countNonZero(FullMask(*not_joined, t.depth.size()) & big_mask), 0) << "half the box's size";
 }
 
 // Three separable clusters in feature space.
@@ -299,6 +418,52 @@ TEST(Objects, SaveLoadRoundTripGivesIdenticalPredictions) {
   const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   EXPECT_THAT(text, HasSubstr("rgbdhand-object-model"));
   EXPECT_THAT(text, ::testing::Not(HasSubstr("base64")));
+}
+
+TEST(Objects, ModelFilesWithoutTheNewerFieldsLoadWithThemOff) {
+  // Models written before the shape values, the mirrored crop and the attach step existed.
+  const test::TempDir dir("rgbdhand-objects");
+  ObjectFeatureParams fp{.window_px = 16, .cell_px = 8, .bins = 4};
+  fp.shape = false;
+  fp.mirror = false;
+  ObjectSegmentParams sp;
+  sp.attach_gap_px = 0;
+  std::vector<std::vector<float>> x;
+  std::vector<std::string> y;
+  Clusters(fp.Length(), 10, 1, x, y);
+  SaveObjectModel(dir / "m.yml", TrainObjectClassifier(x, y, fp, sp));
+  std::ifstream in(dir / "m.yml");
+  std::string line, old_text;
+  int dropped = 0;
+  while (std::getline(in, line)) {
+    const bool newer = line.find("shape:") != std::string::npos || line.find("mirror:") != std::string::npos ||
+                       line.find("attach_") != std::string::npos;
+    dropped += newer;
+    if (!newer) old_text += line + "\n";
+  }
+  ASSERT_EQ(dropped, 5);
+  std::ofstream(dir / "old.yml") << old_text;
+  const ObjectModel m = LoadObjectModel(dir / "old.yml");
+  EXPECT_FALSE(m.features.shape);
+  EXPECT_FALSE(m.features.mirror);
+  EXPECT_EQ(m.segment.attach_gap_px, 0);
+  EXPECT_EQ(m.features.Length(), fp.Length());
+}
+
+TEST(Objects, ScalarWeightDividesTheStoredScaleOfTheMetricAndShapeValues) {
+  const ObjectFeatureParams fp{.window_px = 16, .cell_px = 8, .bins = 4};
+  std::vector<std::vector<float>> x;
+  std::vector<std::string> y;
+  Clusters(fp.Length(), 10, 1, x, y);
+  const ObjectModel one = TrainObjectClassifier(x, y, fp, {}, {.scalar_weight = 1});
+  const ObjectModel ten = TrainObjectClassifier(x, y, fp, {}, {.scalar_weight = 10});
+  const int first = fp.Length() - fp.ScalarCount();
+  ASSERT_EQ(fp.ScalarCount(), 13);
+  for (int j = 0; j < fp.Length(); ++j) {
+    const float expected = j >= first ? one.feature_scale[static_cast<size_t>(j)] / 10 : one.feature_scale[static_cast<size_t>(j)];
+    EXPECT_FLOAT_EQ(ten.feature_scale[static_cast<size_t>(j)], expected) << j;
+  }
+  EXPECT_THROW(TrainObjectClassifier(x, y, fp, {}, {.scalar_weight = 0.5}), InvalidArgument);
 }
 
 TEST(Objects, LoadObjectModelErrorsNameTheFile) {

@@ -185,6 +185,7 @@ struct TrainOptions {
   SourceOptions source;
   std::string manifest, calibration, out;
   double svm_c = ObjectTrainParams{}.svm_c;
+  double scalar_weight = ObjectTrainParams{}.scalar_weight;
   double min_overlap = 0.5;
   bool edges = false;
   std::string dump;  // folder for pictures of each frame's detections (debugging)
@@ -321,7 +322,8 @@ void RunTrain(const TrainOptions& o, const GlobalOptions& g) {
   std::printf("samples: %zu\n", s.y.size());
   for (const auto& [label, n] : counts) std::printf("  %-8s %d\n", label.c_str(), n);
   const auto t0 = Clock::now();
-  const ObjectModel model = TrainObjectClassifier(s.x, s.y, fp, sp, ObjectTrainParams{.svm_c = o.svm_c});
+  const ObjectModel model =
+      TrainObjectClassifier(s.x, s.y, fp, sp, ObjectTrainParams{.svm_c = o.svm_c, .scalar_weight = o.scalar_weight});
   std::printf("trained in %.1f s, %d features, training accuracy %.2f %%\n", MsSince(t0) / 1000,
               fp.Length(), 100 * model.training_accuracy);
   SaveObjectModel(o.out, model);
@@ -495,7 +497,7 @@ void AddObjectCommands(CLI::App& app, const GlobalOptions& g) {
     auto o = std::make_shared<TrainOptions>();
     CLI::App* cmd = TrainCommand(app)->add_subcommand(
         "objects",
-        "Train the held-object classifier (HOG of mask, relative depth and normals + metric size, linear SVM) "
+        "Train the held-object classifier (HOG of mask, relative depth and normals + metric size and shape, linear SVM) "
         "from synthetic held-object frames it renders (--frames N --seed S) or from a manifest of real samples "
         "(--manifest FILE.csv: depth,mask,label[,color][,depth_unit_m]). docs/objects.md.");
     AddSourceOptions(*cmd, o->source, 1);
@@ -505,6 +507,10 @@ void AddObjectCommands(CLI::App& app, const GlobalOptions& g) {
                     "Manifest: preset name or calibration file of the depth camera (default: by depth size)");
     cmd->add_option("--out", o->out, "Model file (.yml or .json)")->required();
     cmd->add_option("--svm-c", o->svm_c, "Linear SVM C (<= 0: chosen by k-fold trainAuto)")->capture_default_str();
+    cmd->add_option("--scalar-weight", o->scalar_weight,
+                    "Weight of the metric and shape values against one standardised HOG value (1 = none)")
+        ->capture_default_str()
+        ->check(CLI::Range(1.0, 100.0));
     cmd->add_option("--min-overlap", o->min_overlap,
                     "Synthetic: a detection is labelled by the held object covering this fraction of it")
         ->capture_default_str();

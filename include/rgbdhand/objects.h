@@ -40,7 +40,7 @@ struct ObjectContext {
 /// The object's region next to a hand.
 struct ObjectSegmentParams {
   double search_radius_m = 0.25;  ///< Region of interest: this far from the palm centre (3D); (0.05, 2].
-  double grow_step_m = 0.02;      ///< Depth continuity: a 4-neighbour joins when its depth step is
+  double grow_step_m = 0.04;      ///< Depth continuity: a 4-neighbour joins when its depth step is
                                   ///< below this; (0, 0.2].
   double touch_step_m = 0.05;     ///< A seed (a pixel next to the hand) is this close in depth to its
                                   ///< hand neighbour; (0, 0.5].
@@ -60,7 +60,16 @@ struct ObjectSegmentParams {
   int arm_min_px = 8;               ///< Fewer exit pixels: no arm; >= 1.
   int skin_dilate_px = 1;           ///< With a skin mask: hand-mask pixels within this of skin stay
                                     ///< the hand's (registration slack); 0..15.
-  int open_px = 1;                  ///< Morphological opening radius of the region (fringes); 0..5.
+  /// Parts the region's depth continuity cannot reach: a mug's handle turned away from the camera
+  /// lies behind the body's silhouette edge, separated from it by the sensor's edge holes. A
+  /// component of candidates within attach_gap_px of the grown region, at most attach_max_fraction
+  /// of its area, whose median depth is within attach_behind_m behind the region's deepest pixel
+  /// (and not in front of its nearest), joins it; 0 px = off (the default: on the synthetic held
+  /// objects it joined more wrong parts than handles, docs/objects.md); 0..10.
+  int attach_gap_px = 0;
+  double attach_behind_m = 0.08;     ///< (0, 0.5].
+  double attach_max_fraction = 0.35; ///< (0, 1].
+  int open_px = 0;                  ///< Morphological opening radius of the region (fringes); 0..5.
   double min_area_m2 = 0.002;       ///< Smaller regions are no object; > 0.
   double max_area_m2 = 0.12;        ///< Larger regions are no object (the body); > min_area_m2.
   int min_area_px = 30;             ///< And at least this many pixels; >= 1.
@@ -88,6 +97,9 @@ struct ObjectFeatureParams {
   bool normal_channel = true; ///< HOG of the surface-normal z component from depth.
   bool edge_channel = false;  ///< HOG of Canny edges of the colour (needs color_at_depth).
   bool metric = true;         ///< Width, height, depth extent, area in metres (scale cues).
+  bool mirror = true;         ///< Mirror the crop so that the holding hand is on its left.
+  bool shape = true;          ///< Silhouette and surface shape: solidity, holes, the deepest
+                              ///< concavity, plane-fit residual, curvature along both axes.
   bool rotate = true;         ///< Rotate the crop by at most 45 degrees so the region's principal
                               ///< axis is vertical or horizontal (undoes the hand's roll).
   double min_elongation = 1.15;  ///< ... when its axis ratio (sqrt of the eigenvalue ratio) is at
@@ -95,6 +107,8 @@ struct ObjectFeatureParams {
   double depth_range_m = 0.1;    ///< Relative depth channel: +-this maps to the 8-bit range; > 0.
   /// Number of features for these params.
   int Length() const;
+  /// How many of them are the metric and shape values at the end (the rest is HOG).
+  int ScalarCount() const;
   std::vector<std::string> Validate() const;
 };
 
@@ -117,6 +131,9 @@ void ForEachField(P& p, F&& f) {
   f("arm_exit_behind_m", p.arm_exit_behind_m);
   f("arm_min_px", p.arm_min_px);
   f("skin_dilate_px", p.skin_dilate_px);
+  f("attach_gap_px", p.attach_gap_px);
+  f("attach_behind_m", p.attach_behind_m);
+  f("attach_max_fraction", p.attach_max_fraction);
   f("open_px", p.open_px);
   f("min_area_m2", p.min_area_m2);
   f("max_area_m2", p.max_area_m2);
@@ -139,6 +156,8 @@ void ForEachField(P& p, F&& f) {
   f("normal_channel", p.normal_channel);
   f("edge_channel", p.edge_channel);
   f("metric", p.metric);
+  f("shape", p.shape);
+  f("mirror", p.mirror);
   f("rotate", p.rotate);
   f("min_elongation", p.min_elongation);
   f("depth_range_m", p.depth_range_m);
@@ -147,6 +166,9 @@ void ForEachField(P& p, F&& f) {
 /// An object found next to a hand.
 struct DetectedObject {
   int hand_id = 0;                    ///< HandObservation::id of the hand holding it.
+  /// The holding hand's palm centre (depth pixels); NaN when unknown (ObjectFromMask). The features
+  /// mirror the crop so that the hand is always on the same side (a mug's handle points away from it).
+  cv::Point2d hand_px{kNaN, kNaN};
   cv::Rect bbox_px;                   ///< Of `mask`, depth image.
   cv::Mat mask;                       ///< CV_8UC1 of bbox_px's size, 255 = object.
   int area_px = 0;
@@ -187,6 +209,11 @@ std::vector<float> ObjectFeatures(const ObjectContext& ctx, const DetectedObject
 struct ObjectTrainParams {
   double svm_c = 0.1;    ///< Linear SVM C; <= 0 = chosen by cv::ml::SVM::trainAuto (k-fold).
   int auto_folds = 5;    ///< Folds for trainAuto; 2..20.
+  /// The metric and shape values (ObjectFeatureParams::ScalarCount, the last ones) count this many
+  /// times a standardised HOG value: their stored scale is the standard deviation divided by it.
+  /// A dozen numbers among 1700 HOG values barely move a linear SVM regularised as one otherwise.
+  /// 1 = plain standardisation; [1, 100].
+  double scalar_weight = 3;
   std::vector<std::string> Validate() const;
 };
 

@@ -45,10 +45,9 @@ void WriteParams(cv::FileStorage& fs, const char* key, const P& p) {
   fs << "}";
 }
 
-/// Reads the fields a map has (ForEachField); absent ones keep their defaults.
+/// Reads the fields a map has (ForEachField); absent ones keep their values in `p`.
 template <class P>
-P ReadParams(const cv::FileNode& n) {
-  P p;
+P ReadParams(const cv::FileNode& n, P p) {
   ForEachField(p, [&](const char* name, auto& v) {
     if constexpr (std::is_same_v<std::decay_t<decltype(v)>, bool>) {
       GetBool(n, name, v);
@@ -119,8 +118,15 @@ ObjectModel LoadObjectModel(const std::filesystem::path& path) {
     m.training_accuracy = acc >= 0 ? acc : kNaN;
     if (!fs["features"].isMap() || !fs["segment"].isMap())
       throw IoError(where + ": features and segment must be maps of parameters");
-    m.features = ReadParams<ObjectFeatureParams>(fs["features"]);
-    m.segment = ReadParams<ObjectSegmentParams>(fs["segment"]);
+    // Fields added after the first model files (2026-12-21) are off when absent, so that older
+    // models keep the features and segmentation they were trained with.
+    ObjectFeatureParams features;
+    features.shape = false;
+    features.mirror = false;
+    ObjectSegmentParams segment;
+    segment.attach_gap_px = 0;
+    m.features = ReadParams(fs["features"], features);
+    m.segment = ReadParams(fs["segment"], segment);
     cv::Mat mean, scale;
     fs["feature_mean"] >> mean;
     fs["feature_scale"] >> scale;

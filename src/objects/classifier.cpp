@@ -21,6 +21,8 @@ std::vector<std::string> ObjectTrainParams::Validate() const {
   if (!std::isfinite(svm_c)) e.push_back("svm_c must be finite");
   if (!(auto_folds >= 2 && auto_folds <= 20))
     e.push_back("auto_folds must be in [2, 20] (got " + std::to_string(auto_folds) + ")");
+  if (!(scalar_weight >= 1 && scalar_weight <= 100))
+    e.push_back("scalar_weight must be in [1, 100] (got " + std::to_string(scalar_weight) + ")");
   return e;
 }
 
@@ -97,6 +99,7 @@ ObjectModel TrainObjectClassifier(const std::vector<std::vector<float>>& feature
   for (int i = 0; i < n; ++i) std::copy(features[static_cast<size_t>(i)].begin(), features[static_cast<size_t>(i)].end(), X.ptr<float>(i));
   model.feature_mean.assign(static_cast<size_t>(dims), 0.f);
   model.feature_scale.assign(static_cast<size_t>(dims), 1.f);
+  const int first_scalar = dims - feature_params.ScalarCount();
   for (int j = 0; j < dims; ++j) {
     double s = 0, ss = 0;
     for (int i = 0; i < n; ++i) s += X.at<float>(i, j);
@@ -104,7 +107,8 @@ ObjectModel TrainObjectClassifier(const std::vector<std::vector<float>>& feature
     for (int i = 0; i < n; ++i) ss += (X.at<float>(i, j) - mean) * (X.at<float>(i, j) - mean);
     const double sd = std::sqrt(ss / n);
     model.feature_mean[static_cast<size_t>(j)] = static_cast<float>(mean);
-    model.feature_scale[static_cast<size_t>(j)] = static_cast<float>(sd > 1e-6 ? sd : 1.0);
+    const double weight = j >= first_scalar ? train_params.scalar_weight : 1.0;
+    model.feature_scale[static_cast<size_t>(j)] = static_cast<float>((sd > 1e-6 ? sd : 1.0) / weight);
     for (int i = 0; i < n; ++i)
       X.at<float>(i, j) = static_cast<float>((X.at<float>(i, j) - mean) / model.feature_scale[static_cast<size_t>(j)]);
   }

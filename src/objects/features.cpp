@@ -20,6 +20,7 @@ namespace rgbdhand {
 namespace {
 
 constexpr int kMetricFeatures = 6;
+constexpr int kShapeFeatures = 7;
 
 /// One HOG descriptor per thread and parameter set, built once (construction allocates tables).
 cv::HOGDescriptor& Hog(const ObjectFeatureParams& p) {
@@ -47,6 +48,105 @@ int ChannelCount(const ObjectFeatureParams& p) {
   return int(p.mask_channel) + int(p.depth_channel) + int(p.normal_channel) + int(p.edge_channel);
 }
 
+/// Silhouette and surface shape (kShapeFeatures values): solidity, the holes' share of the outline
+/// (a mug's handle ring), the deepest concavity over the hull's size, the RMS distance of the visible
+/// points from their plane (metres) and over the region's size, and the quadratic bulge of the
+/// surface along its two in-plane axes (metres at the region's half extents; a cylinder's curved
+/// side, a bowl, a flat book or box face).
+void ShapeFeatures(const cv::Mat& mask, const cv::Mat& z, cv::Point offset, const CameraIntrinsics& k,
+                   std::vector<float>& out) {
+  thread_local std::vector<std::vector<cv::Point>> contours;
+  thread_local std::vector<cv::Vec4i> hierarchy;
+  contours.clear();
+  hierarchy.clear();
+  cv::findContours(mask, contours, hierarchy, cv::RETR_CCOMP, cv::CHAIN_APPROX_NONE);
+  int outer = -1;
+  double outer_area = 0;
+  for (int i = 0; i < static_cast<int>(contours.size()); ++i) {
+    if (hierarchy[static_cast<size_t>(i)][3] >= 0) continue;
+    const double a = cv::contourArea(contours[static_cast<size_t>(i)]);
+    if (outer < 0 || a > outer_area) outer = i, outer_area = a;
+  }
+  double solidity = 1, holes = 0, defect = 0;
+  if (outer >= 0 && contours[static_cast<size_t>(outer)].size() >= 3) {
+    const std::vector<cv::Point>& c = contours[static_cast<size_t>(outer)];
+    std::vector<int> hull;
+    cv::convexHull(c, hull, false, false);
+    std::vector<cv::Point> hull_pts;
+    for (int i : hull) hull_pts.push_back(c[static_cast<size_t>(i)]);
+    const double hull_area = cv::contourArea(hull_pts);
+    const double area = cv::countNonZero(mask);
+    if (hull_area > 0) solidity = std::min(1.0, area / (hull_area + 0.5 * cv::arcLength(hull_pts, true) + 1));
+    for (int ch = hierarchy[static_cast<size_t>(outer)][2]; ch >= 0; ch = hierarchy[static_cast<size_t>(ch)][0])
+      holes += cv::contourArea(contours[static_cast<size_t>(ch)]);
+    holes /= std::max(outer_area, 1.0);
+    if (hull.size() >= 3) {
+      std::vector<cv::Vec4i> defects;
+      try {
+        cv::convexityDefects(c, hull, defects);
+      } catch (const cv::Exception&) {
+        defects.clear();  // self-intersecting outline: no concavity measure
+      }
+      for (const cv::Vec4i& d : defects) defect = std::max(defect, d[3] / 256.0);
+      defect /= std::sqrt(std::max(hull_area, 1.0));
+    }
+  }
+  // The visible points in metres, their plane (PCA) and a quadratic in the plane's frame.
+  cv::Matx33d cov = cv::Matx33d::zeros();
+  cv::Vec3d mean(0, 0, 0);
+  int n = 0;
+  for (int r = 0; r < z.rows; ++r) {
+    const float* zr = z.ptr<float>(r);
+    for (int c = 0; c < z.cols; ++c) {
+      if (!(zr[c] > 0)) continue;
+      const cv::Vec3d q((c + offset.x - k.cx) * zr[c] / k.fx, (r + offset.y - k.cy) * zr[c] / k.fy, zr[c]);
+      mean += q;
+      cov += q * q.t();
+      ++n;
+    }
+  }
+  double rms = 0, rms_rel = 0, bulge_u = 0, bulge_v = 0;
+  if (n >= 12) {
+    mean *= 1.0 / n;
+    cov = cov * (1.0 / n) - mean * mean.t();
+    cv::Matx31d evals;
+    cv::Matx33d evecs;
+    cv::eigen(cov, evals, evecs);  // descending: rows 0, 1 span the plane, row 2 is its normal
+    rms = std::sqrt(std::max(evals(2), 0.0));
+    rms_rel = rms / std::max(std::sqrt(std::max(evals(0), 0.0)), 1e-6);
+    const cv::Vec3d e0(evecs(0, 0), evecs(0, 1), evecs(0, 2)), e1(evecs(1, 0), evecs(1, 1), evecs(1, 2));
+    cv::Vec3d e2(evecs(2, 0), evecs(2, 1), evecs(2, 2));
+    if (e2[2] > 0) e2 = -e2;  // towards the camera
+    // Least squares h = a u^2 + b v^2 + c uv + d u + e v + f over the points (normal equations).
+    cv::Matx<double, 6, 6> A = cv::Matx<double, 6, 6>::zeros();
+    cv::Matx<double, 6, 1> bvec = cv::Matx<double, 6, 1>::zeros();
+    double umax = 0, vmax = 0;
+    for (int r = 0; r < z.rows; ++r) {
+      const float* zr = z.ptr<float>(r);
+      for (int c = 0; c < z.cols; ++c) {
+        if (!(zr[c] > 0)) continue;
+        const cv::Vec3d q = cv::Vec3d((c + offset.x - k.cx) * zr[c] / k.fx, (r + offset.y - k.cy) * zr[c] / k.fy,
+                                      zr[c]) - mean;
+        const double u = q.dot(e0), v = q.dot(e1), h = q.dot(e2);
+        umax = std::max(umax, std::abs(u));
+        vmax = std::max(vmax, std::abs(v));
+        const double f[6] = {u * u, v * v, u * v, u, v, 1};
+        for (int i = 0; i < 6; ++i) {
+          bvec(i) += f[i] * h;
+          for (int j = 0; j < 6; ++j) A(i, j) += f[i] * f[j];
+        }
+      }
+    }
+    cv::Matx<double, 6, 1> x;
+    if (cv::solve(A, bvec, x, cv::DECOMP_SVD)) {
+      bulge_u = x(0) * umax * umax;
+      bulge_v = x(1) * vmax * vmax;
+    }
+  }
+  for (double v : {solidity, holes, defect, rms, rms_rel, bulge_u, bulge_v})
+    out.push_back(static_cast<float>(std::isfinite(v) ? v : 0));
+}
+
 }  // namespace
 
 std::vector<std::string> ObjectFeatureParams::Validate() const {
@@ -61,15 +161,19 @@ std::vector<std::string> ObjectFeatureParams::Validate() const {
   else if (cell_px >= 2 && (window_px % cell_px != 0 || window_px / cell_px < 2))
     fail("window_px must be a multiple of cell_px of at least 2 cells", window_px);
   if (!(bins >= 2 && bins <= 36)) fail("bins must be in [2, 36]", bins);
-  if (ChannelCount(*this) == 0 && !metric) e.push_back("at least one channel or metric must be on");
+  if (ChannelCount(*this) == 0 && !metric && !shape) e.push_back("at least one channel or metric must be on");
   if (!(min_elongation >= 1) || !std::isfinite(min_elongation)) fail("min_elongation must be >= 1", min_elongation);
   if (!(depth_range_m > 0) || !std::isfinite(depth_range_m)) fail("depth_range_m must be > 0", depth_range_m);
   return e;
 }
 
+int ObjectFeatureParams::ScalarCount() const {
+  return (metric ? kMetricFeatures : 0) + (shape ? kShapeFeatures : 0);
+}
+
 int ObjectFeatureParams::Length() const {
   if (!Validate().empty()) return 0;
-  return ChannelCount(*this) * HogLength(*this) + (metric ? kMetricFeatures : 0);
+  return ChannelCount(*this) * HogLength(*this) + ScalarCount();
 }
 
 std::vector<float> ObjectFeatures(const ObjectContext& ctx, const DetectedObject& object,
@@ -198,6 +302,15 @@ std::vector<float> ObjectFeatures(const ObjectContext& ctx, const DetectedObject
   cv::Mat M = cv::getRotationMatrix2D(cv::Point2f(static_cast<float>(mc), static_cast<float>(mr)), angle, scale);
   M.at<double>(0, 2) += 0.5 * (p.window_px - 1) - mc;
   M.at<double>(1, 2) += 0.5 * (p.window_px - 1) - mr;
+  if (p.mirror && std::isfinite(object.hand_px.x) && std::isfinite(object.hand_px.y)) {
+    // The hand on the left: mirror the crop when the palm centre maps to its right half.
+    const double hx = object.hand_px.x - box.x, hy = object.hand_px.y - box.y;
+    const double wx = M.at<double>(0, 0) * hx + M.at<double>(0, 1) * hy + M.at<double>(0, 2);
+    if (wx > 0.5 * (p.window_px - 1)) {
+      for (int j = 0; j < 3; ++j) M.at<double>(0, j) = -M.at<double>(0, j);
+      M.at<double>(0, 2) += p.window_px - 1;
+    }
+  }
   const cv::Size win(p.window_px, p.window_px);
 
   std::vector<float> out;
@@ -223,6 +336,7 @@ std::vector<float> ObjectFeatures(const ObjectContext& ctx, const DetectedObject
     out.push_back(static_cast<float>(hm > 0 ? wm / hm : 0));
     out.push_back(static_cast<float>(wm * hm > 0 ? am / (wm * hm) : 0));
   }
+  if (p.shape) ShapeFeatures(mask, z, box.tl(), k, out);
   return out;
 }
 

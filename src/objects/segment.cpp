@@ -3,6 +3,7 @@
 // the forearm corridor, the body and supporting planes; then its centre, size and distance.
 
 #include <algorithm>
+#include <limits>
 #include <cmath>
 #include <cstdint>
 #include <sstream>
@@ -28,7 +29,7 @@ void Range(std::vector<std::string>& e, const char* name, double v, double lo, d
 }
 
 // Region labels inside the ROI.
-enum : uint8_t { kOut = 0, kCandidate = 1, kHand = 2, kGrown = 3 };
+enum : uint8_t { kOut = 0, kCandidate = 1, kHand = 2, kGrown = 3, kAttached = 4 };
 
 double Percentile(std::vector<double>& v, double q) {
   if (v.empty()) return kNaN;
@@ -98,6 +99,82 @@ void RemoveSupportingPlane(cv::Mat& region, const cv::Mat& depth_roi, cv::Point 
       if (std::abs(best_n.dot(q) - best_d) < p.plane_inlier_m) m[c] = 0;
     }
   }
+}
+
+/// Joins the parts depth continuity could not reach (ObjectSegmentParams::attach_gap_px): each
+/// 8-connected component of candidates near the grown region, small next to it, whose mean depth
+/// lies between the region's nearest pixel and attach_behind_m behind its deepest. The work is done
+/// in a window around the region (its box grown by a margin); a component that reaches the window's
+/// edge inside the ROI is larger than it looks there (the body, an arm) and never joins.
+bool AttachPartsOnce(cv::Mat& label, const cv::Mat& depth_roi, int grown_area, const ObjectSegmentParams& p,
+                     double unit) {
+  if (grown_area <= 0) return false;
+  uint16_t zmin = std::numeric_limits<uint16_t>::max(), zmax = 0;
+  int r0 = label.rows, r1 = -1, c0 = label.cols, c1 = -1;
+  for (int r = 0; r < label.rows; ++r) {
+    const uint8_t* l = label.ptr<uint8_t>(r);
+    const uint16_t* d = depth_roi.ptr<uint16_t>(r);
+    for (int c = 0; c < label.cols; ++c) {
+      if (l[c] != kGrown && l[c] != kAttached) continue;
+      zmin = std::min(zmin, d[c]);
+      zmax = std::max(zmax, d[c]);
+      r0 = std::min(r0, r), r1 = std::max(r1, r), c0 = std::min(c0, c), c1 = std::max(c1, c);
+    }
+  }
+  if (r1 < 0) return false;
+  const int margin = 4 * p.attach_gap_px;
+  const cv::Rect win = cv::Rect(c0 - margin, r0 - margin, c1 - c0 + 1 + 2 * margin, r1 - r0 + 1 + 2 * margin) &
+                       cv::Rect(0, 0, label.cols, label.rows);
+  cv::Mat lw = label(win);
+  const cv::Mat dw = depth_roi(win);
+  cv::Mat comp, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(lw == kCandidate, comp, stats, centroids, 8, CV_32S);
+  if (n <= 1) return false;
+  cv::Mat near;
+  const int s = 2 * p.attach_gap_px + 1;
+  cv::dilate((lw == kGrown) | (lw == kAttached), near, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(s, s)));
+  std::vector<uint8_t> touches(static_cast<size_t>(n), 0), join(static_cast<size_t>(n), 0);
+  std::vector<double> depth_sum(static_cast<size_t>(n), 0);
+  for (int r = 0; r < win.height; ++r) {
+    const int* id = comp.ptr<int>(r);
+    const uint8_t* nr = near.ptr<uint8_t>(r);
+    const uint16_t* d = dw.ptr<uint16_t>(r);
+    for (int c = 0; c < win.width; ++c) {
+      if (id[c] <= 0) continue;
+      depth_sum[static_cast<size_t>(id[c])] += d[c];
+      if (nr[c]) touches[static_cast<size_t>(id[c])] = 1;
+    }
+  }
+  const double hi = zmax + p.attach_behind_m / unit, max_area = p.attach_max_fraction * grown_area;
+  bool any = false;
+  for (int i = 1; i < n; ++i) {
+    const int area = stats.at<int>(i, cv::CC_STAT_AREA);
+    const int x = stats.at<int>(i, cv::CC_STAT_LEFT), y = stats.at<int>(i, cv::CC_STAT_TOP);
+    const int w = stats.at<int>(i, cv::CC_STAT_WIDTH), h = stats.at<int>(i, cv::CC_STAT_HEIGHT);
+    const bool cut = (x == 0 && win.x > 0) || (y == 0 && win.y > 0) ||
+                     (x + w == win.width && win.br().x < label.cols) || (y + h == win.height && win.br().y < label.rows);
+    const double mean = depth_sum[static_cast<size_t>(i)] / std::max(area, 1);
+    join[static_cast<size_t>(i)] =
+        touches[static_cast<size_t>(i)] && !cut && area <= max_area && mean >= zmin && mean <= hi;
+    any |= join[static_cast<size_t>(i)] != 0;
+  }
+  if (!any) return false;
+  for (int r = 0; r < win.height; ++r) {
+    const int* id = comp.ptr<int>(r);
+    uint8_t* l = lw.ptr<uint8_t>(r);
+    for (int c = 0; c < win.width; ++c)
+      if (id[c] > 0 && join[static_cast<size_t>(id[c])]) l[c] = kAttached;
+  }
+  return true;
+}
+
+/// AttachPartsOnce in rounds: a part joined in one round brings the next within reach (the sensor's
+/// edge holes cut a thin handle into pieces).
+void AttachParts(cv::Mat& label, const cv::Mat& depth_roi, int grown_area, const ObjectSegmentParams& p,
+                 double unit) {
+  constexpr int kRounds = 3;
+  for (int round = 0; round < kRounds; ++round)
+    if (!AttachPartsOnce(label, depth_roi, grown_area, p, unit)) break;
 }
 
 }  // namespace
@@ -224,6 +301,9 @@ std::vector<std::string> ObjectSegmentParams::Validate() const {
   Range(e, "arm_min_px", arm_min_px, 1, 1e9);
   Range(e, "skin_dilate_px", skin_dilate_px, 0, 15);
   Range(e, "open_px", open_px, 0, 5);
+  Range(e, "attach_gap_px", attach_gap_px, 0, 10);
+  Range(e, "attach_behind_m", attach_behind_m, 0, 0.5, true);
+  Range(e, "attach_max_fraction", attach_max_fraction, 0, 1, true);
   Range(e, "min_area_m2", min_area_m2, 0, 10, true);
   if (!(max_area_m2 > min_area_m2) || !std::isfinite(max_area_m2)) {
     std::ostringstream s;
@@ -451,7 +531,15 @@ std::optional<DetectedObject> SegmentHeldObject(const ObjectContext& ctx, const 
     }
   }
 
+  if (p.attach_gap_px > 0) AttachParts(label, depth_roi, static_cast<int>(queue.size()), p, unit);
+
   cv::Mat region = (label == kGrown);
+  bool attached = false;
+  if (p.attach_gap_px > 0) {
+    const cv::Mat parts = (label == kAttached);
+    attached = cv::countNonZero(parts) > 0;
+    region |= parts;
+  }
   if (p.open_px > 0) {
     const int s = 2 * p.open_px + 1;
     cv::morphologyEx(region, region, cv::MORPH_OPEN,
@@ -459,9 +547,17 @@ std::optional<DetectedObject> SegmentHeldObject(const ObjectContext& ctx, const 
   }
   if (p.remove_planes) RemoveSupportingPlane(region, depth_roi, roi.tl(), ctx, p);
 
-  // The largest component touching the hand (within the opening's reach).
-  cv::Mat cc_labels, stats, centroids;
-  const int ncc = cv::connectedComponentsWithStats(region, cc_labels, stats, centroids, 8, CV_32S);
+  // The largest component touching the hand (within the opening's reach). Attached parts are
+  // apart from the region by up to attach_gap_px: they are linked to it by their dilation.
+  cv::Mat link = region;
+  if (attached) {
+    cv::Mat grown_parts;
+    const int s = 2 * p.attach_gap_px + 1;
+    cv::dilate(region & (label == kAttached), grown_parts, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(s, s)));
+    link = region | grown_parts;
+  }
+  cv::Mat cc_labels;
+  const int ncc = cv::connectedComponents(link, cc_labels, 8, CV_32S);
   if (ncc <= 1) return std::nullopt;
   cv::Mat hand_near = (label == kHand);
   {
@@ -469,24 +565,30 @@ std::optional<DetectedObject> SegmentHeldObject(const ObjectContext& ctx, const 
     cv::dilate(hand_near, hand_near, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(s, s)));
   }
   std::vector<uint8_t> touches(static_cast<size_t>(ncc), 0);
+  std::vector<int> area(static_cast<size_t>(ncc), 0);
   for (int r = 0; r < roi.height; ++r) {
     const int* cl = cc_labels.ptr<int>(r);
     const uint8_t* h = hand_near.ptr<uint8_t>(r);
-    for (int c = 0; c < roi.width; ++c)
-      if (cl[c] > 0 && h[c]) touches[static_cast<size_t>(cl[c])] = 1;
+    const uint8_t* g = region.ptr<uint8_t>(r);
+    for (int c = 0; c < roi.width; ++c) {
+      if (cl[c] <= 0 || !g[c]) continue;  // the links are not the object's pixels
+      area[static_cast<size_t>(cl[c])] += 1;
+      if (h[c]) touches[static_cast<size_t>(cl[c])] = 1;
+    }
   }
   int best = 0, best_area = 0;
   for (int i = 1; i < ncc; ++i) {
-    const int a = stats.at<int>(i, cv::CC_STAT_AREA);
+    const int a = area[static_cast<size_t>(i)];
     if (touches[static_cast<size_t>(i)] && a > best_area) best = i, best_area = a;
   }
   if (best == 0 || best_area < p.min_area_px) return std::nullopt;
-  const cv::Rect box(stats.at<int>(best, cv::CC_STAT_LEFT), stats.at<int>(best, cv::CC_STAT_TOP),
-                     stats.at<int>(best, cv::CC_STAT_WIDTH), stats.at<int>(best, cv::CC_STAT_HEIGHT));
-  cv::Mat mask = (cc_labels(box) == best);
+  cv::Mat mask = (cc_labels == best) & region;
+  const cv::Rect box = cv::boundingRect(mask);
+  mask = mask(box).clone();
 
   DetectedObject obj;
   obj.hand_id = hand.id;
+  obj.hand_px = hand.palm_center_px;
   if (!internal::MeasureObject(ctx, mask, roi.tl() + box.tl(), p, obj)) return std::nullopt;
   if (obj.area_m2 < p.min_area_m2 || obj.area_m2 > p.max_area_m2) return std::nullopt;
   return obj;
