@@ -12,11 +12,13 @@
 
 #include "rgbdhand/camera.h"
 #include "rgbdhand/error.h"
+#include "rgbdhand/image_io.h"
 #include "rgbdhand/object_model_io.h"
 #include "rgbdhand/objects.h"
 #include "rgbdhand/synth_render.h"
 #include "support/cli_runner.h"
 #include "support/error_of.h"
+#include "support/synthetic.h"
 #include "support/temp_dir.h"
 
 namespace rgbdhand {
@@ -552,6 +554,33 @@ TEST(Objects, CliExitCodes) {
                                                 " --out " + test::ShellQuote(dir / "m.yml"));
   EXPECT_EQ(manifest.code, 3) << manifest.out;
   EXPECT_THAT(manifest.out, HasSubstr("m.csv:1"));
+}
+
+TEST(Objects, CliTrainsFromAManifestWithoutMirroring) {
+  // Real samples come as masks without their hand: their crops cannot be put hand-left, so the
+  // model must never mirror (the pipeline's crops, which have a hand, would differ from training).
+  const test::TempDir dir("rgbdhand-objects-manifest");
+  std::ofstream csv(dir / "m.csv");
+  csv << "depth,mask,label\n";
+  const cv::Size size(512, 424);  // Kinect v2 depth: its preset intrinsics
+  for (int i = 0; i < 6; ++i) {
+    const bool wide = i % 2 == 0;
+    const cv::Rect box(200 + 3 * i, 180 + 2 * i, wide ? 60 : 20, wide ? 30 : 60);
+    WriteImage(dir / ("d" + std::to_string(i) + ".png"), test::BoxOnPlaneDepth(size, box, 1.2, 2.5, 0.001));
+    cv::Mat mask = cv::Mat::zeros(size, CV_8UC1);
+    mask(box).setTo(255);
+    WriteImage(dir / ("m" + std::to_string(i) + ".png"), mask);
+    csv << "d" << i << ".png,m" << i << ".png," << (wide ? "box" : "bottle") << "\n";
+  }
+  csv.close();
+  const test::CliResult r = test::RunCli("--quiet train objects --manifest " + test::ShellQuote(dir / "m.csv") +
+                                         " --out " + test::ShellQuote(dir / "m.yml"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  const ObjectModel m = LoadObjectModel(dir / "m.yml");
+  EXPECT_FALSE(m.features.mirror);
+  EXPECT_TRUE(m.features.shape);
+  EXPECT_EQ(m.training_samples, 6);
+  EXPECT_EQ(m.labels, (std::vector<std::string>{"bottle", "box"}));
 }
 
 }  // namespace

@@ -312,6 +312,10 @@ void RunTrain(const TrainOptions& o, const GlobalOptions& g) {
     throw UsageError("train objects: give either --manifest FILE.csv or --frames N");
   ObjectFeatureParams fp;
   fp.edge_channel = o.edges;
+  // A manifest's masks come without their hand, so its crops cannot be mirrored to put the hand on
+  // the left; the model must then never mirror, or the pipeline's crops (which have a hand) would
+  // differ from the training ones.
+  fp.mirror = o.manifest.empty();
   const ObjectSegmentParams sp;
   const Samples s = o.manifest.empty() ? SyntheticSamples(o, fp, sp, g) : ManifestSamples(o, fp, sp, g);
   std::map<std::string, int> counts;
