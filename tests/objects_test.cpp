@@ -525,7 +525,7 @@ TEST(Objects, CliTrainAndEvalObjects) {
   ASSERT_EQ(train.code, 0) << train.out;
   EXPECT_THAT(train.out, HasSubstr("training accuracy"));
   ASSERT_TRUE(fs::exists(dir / "m.yml"));
-  const test::CliResult eval = test::RunCli("--quiet eval objects --frames 3 --frame-step 20 --seed 3 --model " +
+  const test::CliResult eval = test::RunCli("--quiet eval objects --frames 4 --frame-step 20 --seed 6 --model " +
                                             model + " --json " + test::ShellQuote(dir / "e.json") + " --heatmap " +
                                             test::ShellQuote(dir / "h.png"));
   ASSERT_EQ(eval.code, 0) << eval.out;
@@ -538,6 +538,23 @@ TEST(Objects, CliTrainAndEvalObjects) {
   EXPECT_TRUE(j.contains("detection_rate"));
   EXPECT_TRUE(j.contains("confusion"));
   EXPECT_TRUE(fs::exists(dir / "h.png"));
+  // One record per counted held object, found or not; they add up to the totals.
+  ASSERT_TRUE(j["per_object"].is_array());
+  ASSERT_GT(j["detected"].get<int>(), 0) << "seed 6 has held objects the model finds";
+  EXPECT_EQ(j["per_object"].size(), j["held_objects"].get<size_t>());
+  int found = 0, right = 0;
+  for (const nlohmann::json& o : j["per_object"]) {
+    EXPECT_TRUE(o.contains("frame") && o.contains("object") && o.contains("label") && o.contains("distance_m"));
+    if (!o["detected"].get<bool>()) continue;
+    ++found;
+    right += o["predicted"] == o["label"];
+    EXPECT_GT(o["iou"].get<double>(), 0.0);
+    EXPECT_GE(o["distance_error_m"].get<double>(), 0.0);
+  }
+  EXPECT_EQ(found, j["detected"].get<int>());
+  if (found > 0) {
+    EXPECT_DOUBLE_EQ(double(right) / found, j["accuracy_matched"].get<double>());
+  }
 }
 
 TEST(Objects, CliExitCodes) {

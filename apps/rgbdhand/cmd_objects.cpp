@@ -375,6 +375,7 @@ void RunEval(const EvalOptions& o, const GlobalOptions& g) {
   const std::vector<std::string> bins = {"1-2 m", "2-3 m", "other"};
   std::vector<std::vector<double>> dist_err(3), dist_err_free(3);
   std::vector<std::pair<std::string, std::string>> pairs;  // truth, predicted (matched)
+  nlohmann::json per_object = nlohmann::json::array();    // every counted held object, found or not
   Progress p("evaluating objects", frames.size(), !g.quiet);
   for (int i = 0; i < frames.size(); ++i) {
     const SourceFrame f = frames.Get(i);
@@ -402,6 +403,12 @@ void RunEval(const EvalOptions& o, const GlobalOptions& g) {
         ++false_detections;
       }
     }
+    for (const int gi : counted) {
+      if (best.count(gi)) continue;
+      const ObjectGroundTruth& t = f.truth.objects[static_cast<size_t>(gi)];
+      per_object.push_back({{"frame", i}, {"object", t.id}, {"hand_id", t.hand_id}, {"label", ToString(t.category)},
+                            {"visible_px", t.mask_area_px}, {"distance_m", t.distance_m}, {"detected", false}});
+    }
     for (const auto& [gi, b] : best) {
       const ObjectGroundTruth& t = f.truth.objects[static_cast<size_t>(gi)];
       const DetectedObject& d = *b.second;
@@ -415,6 +422,10 @@ void RunEval(const EvalOptions& o, const GlobalOptions& g) {
       const double free_push = ObjectCenterPushM("", d.extent_m[0], model.segment.center_push_fraction);
       const double free_d = std::sqrt(d.surface_center_m.dot(d.surface_center_m)) + free_push;
       dist_err_free[static_cast<size_t>(bin)].push_back(std::abs(free_d - t.distance_m));
+      per_object.push_back({{"frame", i}, {"object", t.id}, {"hand_id", t.hand_id}, {"label", truth},
+                            {"visible_px", t.mask_area_px}, {"distance_m", t.distance_m}, {"detected", true},
+                            {"predicted", d.category}, {"confidence", d.confidence}, {"iou", iou.back()},
+                            {"distance_error_m", std::abs(d.distance_m - t.distance_m)}});
     }
     p.Update(i + 1);
   }
@@ -445,6 +456,7 @@ void RunEval(const EvalOptions& o, const GlobalOptions& g) {
   j["labels"] = truth_labels;
   j["confusion"] = confusion;
   j["object_ms_per_hand"] = hands ? object_ms / hands : 0.0;
+  j["per_object"] = std::move(per_object);
   std::printf("held objects %d, detected %d (%.1f %%), false detections %d, median mask IoU %.3f\n", visible, detected,
               pct(detected, visible), false_detections, iou.empty() ? 0.0 : Quantile(iou, 0.5));
   std::printf("category accuracy: %.2f %% of the detected, %.2f %% of all held objects\n", pct(correct, detected),
