@@ -7,12 +7,14 @@
 #include <cstdint>
 #include <optional>
 #include <sstream>
+#include <vector>
 
 #include <opencv2/imgproc.hpp>
 #include <opencv2/objdetect.hpp>
 
 #include "internal/check.h"
 #include "objects_internal.h"
+#include "rgbdhand/camera.h"
 #include "rgbdhand/error.h"
 #include "rgbdhand/objects.h"
 
@@ -91,20 +93,23 @@ void ShapeFeatures(const cv::Mat& mask, const cv::Mat& z, cv::Point offset, cons
       defect /= std::sqrt(std::max(hull_area, 1.0));
     }
   }
-  // The visible points in metres, their plane (PCA) and a quadratic in the plane's frame.
+  // The visible points in metres (back-projected once), their plane (PCA) and a quadratic in the
+  // plane's frame.
+  thread_local std::vector<cv::Vec3d> points;
+  points.clear();
   cv::Matx33d cov = cv::Matx33d::zeros();
   cv::Vec3d mean(0, 0, 0);
-  int n = 0;
   for (int r = 0; r < z.rows; ++r) {
     const float* zr = z.ptr<float>(r);
     for (int c = 0; c < z.cols; ++c) {
       if (!(zr[c] > 0)) continue;
-      const cv::Vec3d q((c + offset.x - k.cx) * zr[c] / k.fx, (r + offset.y - k.cy) * zr[c] / k.fy, zr[c]);
+      const cv::Vec3d q(BackProject(k, c + offset.x, r + offset.y, zr[c]));
+      points.push_back(q);
       mean += q;
       cov += q * q.t();
-      ++n;
     }
   }
+  const int n = static_cast<int>(points.size());
   double rms = 0, rms_rel = 0, bulge_u = 0, bulge_v = 0;
   if (n >= 12) {
     mean *= 1.0 / n;
@@ -117,26 +122,24 @@ void ShapeFeatures(const cv::Mat& mask, const cv::Mat& z, cv::Point offset, cons
     const cv::Vec3d e0(evecs(0, 0), evecs(0, 1), evecs(0, 2)), e1(evecs(1, 0), evecs(1, 1), evecs(1, 2));
     cv::Vec3d e2(evecs(2, 0), evecs(2, 1), evecs(2, 2));
     if (e2[2] > 0) e2 = -e2;  // towards the camera
-    // Least squares h = a u^2 + b v^2 + c uv + d u + e v + f over the points (normal equations).
+    // Least squares h = a u^2 + b v^2 + c uv + d u + e v + f over the points (normal equations,
+    // upper triangle accumulated, then mirrored).
     cv::Matx<double, 6, 6> A = cv::Matx<double, 6, 6>::zeros();
     cv::Matx<double, 6, 1> bvec = cv::Matx<double, 6, 1>::zeros();
     double umax = 0, vmax = 0;
-    for (int r = 0; r < z.rows; ++r) {
-      const float* zr = z.ptr<float>(r);
-      for (int c = 0; c < z.cols; ++c) {
-        if (!(zr[c] > 0)) continue;
-        const cv::Vec3d q = cv::Vec3d((c + offset.x - k.cx) * zr[c] / k.fx, (r + offset.y - k.cy) * zr[c] / k.fy,
-                                      zr[c]) - mean;
-        const double u = q.dot(e0), v = q.dot(e1), h = q.dot(e2);
-        umax = std::max(umax, std::abs(u));
-        vmax = std::max(vmax, std::abs(v));
-        const double f[6] = {u * u, v * v, u * v, u, v, 1};
-        for (int i = 0; i < 6; ++i) {
-          bvec(i) += f[i] * h;
-          for (int j = 0; j < 6; ++j) A(i, j) += f[i] * f[j];
-        }
+    for (const cv::Vec3d& point : points) {
+      const cv::Vec3d q = point - mean;
+      const double u = q.dot(e0), v = q.dot(e1), h = q.dot(e2);
+      umax = std::max(umax, std::abs(u));
+      vmax = std::max(vmax, std::abs(v));
+      const double f[6] = {u * u, v * v, u * v, u, v, 1};
+      for (int i = 0; i < 6; ++i) {
+        bvec(i) += f[i] * h;
+        for (int j = i; j < 6; ++j) A(i, j) += f[i] * f[j];
       }
     }
+    for (int i = 0; i < 6; ++i)
+      for (int j = 0; j < i; ++j) A(i, j) = A(j, i);
     cv::Matx<double, 6, 1> x;
     if (cv::solve(A, bvec, x, cv::DECOMP_SVD)) {
       bulge_u = x(0) * umax * umax;

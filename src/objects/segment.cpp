@@ -564,27 +564,34 @@ std::optional<DetectedObject> SegmentHeldObject(const ObjectContext& ctx, const 
     const int s = 2 * (p.open_px + p.touch_gap_px) + 1;
     cv::dilate(hand_near, hand_near, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(s, s)));
   }
-  std::vector<uint8_t> touches(static_cast<size_t>(ncc), 0);
-  std::vector<int> area(static_cast<size_t>(ncc), 0);
+  // Per component: its object pixels (the links are not), whether they touch the hand, their box.
+  struct Part {
+    int area = 0;
+    bool touches = false;
+    int r0 = std::numeric_limits<int>::max(), r1 = -1, c0 = std::numeric_limits<int>::max(), c1 = -1;
+  };
+  std::vector<Part> parts(static_cast<size_t>(ncc));
   for (int r = 0; r < roi.height; ++r) {
     const int* cl = cc_labels.ptr<int>(r);
     const uint8_t* h = hand_near.ptr<uint8_t>(r);
     const uint8_t* g = region.ptr<uint8_t>(r);
     for (int c = 0; c < roi.width; ++c) {
-      if (cl[c] <= 0 || !g[c]) continue;  // the links are not the object's pixels
-      area[static_cast<size_t>(cl[c])] += 1;
-      if (h[c]) touches[static_cast<size_t>(cl[c])] = 1;
+      if (cl[c] <= 0 || !g[c]) continue;
+      Part& q = parts[static_cast<size_t>(cl[c])];
+      ++q.area;
+      q.touches |= h[c] != 0;
+      q.r0 = std::min(q.r0, r), q.r1 = std::max(q.r1, r), q.c0 = std::min(q.c0, c), q.c1 = std::max(q.c1, c);
     }
   }
-  int best = 0, best_area = 0;
+  int best = 0;
   for (int i = 1; i < ncc; ++i) {
-    const int a = area[static_cast<size_t>(i)];
-    if (touches[static_cast<size_t>(i)] && a > best_area) best = i, best_area = a;
+    const Part& q = parts[static_cast<size_t>(i)];
+    if (q.touches && q.area > parts[static_cast<size_t>(best)].area) best = i;
   }
-  if (best == 0 || best_area < p.min_area_px) return std::nullopt;
-  cv::Mat mask = (cc_labels == best) & region;
-  const cv::Rect box = cv::boundingRect(mask);
-  mask = mask(box).clone();
+  const Part& chosen = parts[static_cast<size_t>(best)];
+  if (best == 0 || chosen.area < p.min_area_px) return std::nullopt;
+  const cv::Rect box(chosen.c0, chosen.r0, chosen.c1 - chosen.c0 + 1, chosen.r1 - chosen.r0 + 1);
+  cv::Mat mask = (cc_labels(box) == best) & region(box);
 
   DetectedObject obj;
   obj.hand_id = hand.id;
