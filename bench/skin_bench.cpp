@@ -32,7 +32,7 @@ cv::Mat Frame() {
   return out;
 }
 
-std::shared_ptr<const SkinModel> Model(SkinMethod method) {
+std::shared_ptr<const SkinModel> Model(SkinMethod method, bool context = true) {
   // Trained once on small synthetic images: the model's content does not change the look-up cost.
   std::vector<std::vector<SkinTrainingImage>> sets(1);
   for (int i = 0; i < 4; ++i) {
@@ -47,16 +47,17 @@ std::shared_ptr<const SkinModel> Model(SkinMethod method) {
   p.method = method;
   p.samples_per_set = 4000;
   p.trees = 40;
+  p.context = context;
   return std::make_shared<const SkinModel>(TrainSkinModel(sets, p));
 }
 
-void Run(benchmark::State& state, SkinMethod method, bool full) {
+void Run(benchmark::State& state, SkinMethod method, bool full, bool context = true) {
   static const cv::Mat frame = Frame();
   SkinParams p;
   p.method = method;
   if (!full) p.post = SkinPostParams{.open_px = 0, .close_px = 0, .min_blob_fraction = 0.0};
   std::shared_ptr<const SkinModel> model;
-  if (NeedsModel(method)) model = Model(method);
+  if (NeedsModel(method)) model = Model(method, context);
   const SkinDetector detector(p, model);
   const SkinSample sample{cv::Rect(930, 380, 60, 60)};
   const bool fixed_rule = method == SkinMethod::kHsv || method == SkinMethod::kFix || method == SkinMethod::kFixHue ||
@@ -65,7 +66,8 @@ void Run(benchmark::State& state, SkinMethod method, bool full) {
     if (!full && fixed_rule) benchmark::DoNotOptimize(detector.ClassifyPixels(frame));
     else benchmark::DoNotOptimize(detector.Detect(frame, sample));
   }
-  state.SetLabel(ToString(method) + (full ? " full" : " pixels") + ", 1920x1080");
+  state.SetLabel(ToString(method) + (method == SkinMethod::kForest && !context ? " single stage" : "") +
+                 (full ? " full" : " pixels") + ", 1920x1080");
 }
 
 void BM_SkinPixels(benchmark::State& state) { Run(state, AllSkinMethods()[size_t(state.range(0))], false); }
@@ -74,6 +76,9 @@ void BM_SkinFull(benchmark::State& state) { Run(state, AllSkinMethods()[size_t(s
 // Per-pixel methods (all but the forest, index 9) in AllSkinMethods() order.
 BENCHMARK(BM_SkinPixels)->DenseRange(0, 8)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_SkinFull)->DenseRange(0, 9)->Unit(benchmark::kMillisecond);
+// The forest without its auto-context stage (models trained with --no-context).
+void BM_SkinForestSingleStage(benchmark::State& state) { Run(state, SkinMethod::kForest, true, false); }
+BENCHMARK(BM_SkinForestSingleStage)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace rgbdhand

@@ -117,6 +117,8 @@ TEST(SkinModelIo, HistogramAndForestRoundTrip) {
     EXPECT_DOUBLE_EQ(back.theta, m.theta);
     EXPECT_EQ(cv::norm(back.skin_prob, m.skin_prob, cv::NORM_INF), 0.0);
     EXPECT_EQ(cv::norm(back.nonskin_prob, m.nonskin_prob, cv::NORM_INF), 0.0);
+    EXPECT_EQ(back.context.empty(), m.context.empty());
+    EXPECT_EQ(m.context.empty(), tp.method == SkinMethod::kHistogram);
     SkinParams p;
     p.method = tp.method;
     const SkinDetector a(p, std::make_shared<const SkinModel>(m));
@@ -126,6 +128,66 @@ TEST(SkinModelIo, HistogramAndForestRoundTrip) {
     EXPECT_EQ(cv::countNonZero(ma != mb), 0) << ToString(tp.method);
     EXPECT_GT(CompareSkinMasks(ma, test_image.mask).F1(), 0.9) << ToString(tp.method);
   }
+}
+
+// A single-stage forest (--no-context, and every model file written before the context stage
+// existed) saves without a context node and loads as one; a context node of the wrong width is a
+// clear error, and so are absurd fold counts.
+TEST(SkinModelIo, SingleStageForestAndBadContextStage) {
+  test::TempDir dir("rgbdhand-skin");
+  const auto sets = MakeSets();
+  SkinTrainParams one = SmallForest();
+  one.context = false;
+  const SkinModel single = TrainSkinModel(sets, one);
+  EXPECT_TRUE(single.context.empty());
+  SaveSkinModel(dir / "single.yml", single);
+  {
+    std::ifstream in(dir / "single.yml");
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_EQ(text.find("context"), std::string::npos);
+  }
+  const SkinModel back = LoadSkinModel(dir / "single.yml");
+  EXPECT_TRUE(back.context.empty());
+  SkinParams p;
+  p.method = SkinMethod::kForest;
+  const SkinTrainingImage test_image = MakeExample(201);
+  EXPECT_GT(CompareSkinMasks(SkinDetector(p, std::make_shared<const SkinModel>(back)).Detect(test_image.bgr).mask,
+                             test_image.mask)
+                .F1(),
+            0.9);
+  // The first-stage forest stored as the context stage takes 22 features, not 36.
+  SkinModel swapped = single;
+  swapped.context = single.forest;
+  SaveSkinModel(dir / "swapped.yml", swapped);
+  try {
+    LoadSkinModel(dir / "swapped.yml");
+    FAIL();
+  } catch (const IoError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("inconsistent context"));
+    EXPECT_THAT(e.what(), HasSubstr("features"));
+  }
+  for (int folds : {1, 11}) {
+    SkinTrainParams bad = SmallForest();
+    bad.context_folds = folds;
+    EXPECT_THROW(TrainSkinModel(sets, bad), InvalidArgument) << folds;
+    bad.context = false;
+    EXPECT_TRUE(bad.Validate().empty()) << folds;  // the folds only matter for the context stage
+  }
+  // Fewer images than folds: the context stage cannot hold any out, and says so.
+  try {
+    TrainSkinModel({{MakeExample(1)}}, SmallForest());
+    FAIL();
+  } catch (const InvalidArgument& e) {
+    EXPECT_THAT(e.what(), HasSubstr("at least 2 training images"));
+    EXPECT_THAT(e.what(), HasSubstr("--no-context"));
+  }
+  EXPECT_FALSE(TrainSkinModel({{MakeExample(1)}}, one).forest.empty());
+  // Two stages, trained twice with the same seed: the same votes.
+  SkinParams gc_off = p;
+  gc_off.forest.grabcut_iterations = 0;
+  const SkinDetector a(gc_off, std::make_shared<const SkinModel>(TrainSkinModel(sets, SmallForest())));
+  const SkinDetector b(gc_off, std::make_shared<const SkinModel>(TrainSkinModel(sets, SmallForest())));
+  EXPECT_EQ(cv::countNonZero(a.Detect(test_image.bgr).mask != b.Detect(test_image.bgr).mask), 0);
 }
 
 TEST(SkinModelIo, WrongKindMissingAndMismatchedMethod) {
@@ -262,6 +324,21 @@ TEST(SkinCli, TrainEvalAndDetectRoundTrip) {
   ASSERT_EQ(m.type(), CV_8UC1);
   EXPECT_EQ(m.size(), cv::Size(64, 48));
   EXPECT_GT(CompareSkinMasks(m, MakeExample(50).mask).F1(), 0.9);
+
+  // Forests: two stages by default, one with --no-context; both detect.
+  for (const bool context : {true, false}) {
+    const fs::path forest = dir / (context ? "forest2.yml" : "forest1.yml");
+    r = RunCli("-q train skin --no-face --samples-per-set 1000 --trees 4 --depth 8 --manifest " +
+               Q(dir / "a" / "manifest.csv") + " --manifest " + Q(dir / "b" / "manifest.csv") + " --out " + Q(forest) +
+               (context ? "" : " --no-context"));
+    ASSERT_EQ(r.code, 0) << r.out;
+    const SkinModel fm = LoadSkinModel(forest);
+    EXPECT_EQ(fm.method, SkinMethod::kForest);
+    EXPECT_EQ(fm.context.empty(), !context);
+    r = RunCli("-q skin " + Q(dir / "test" / "images" / "s0.png") + " --model " + Q(forest) + " --no-face --out " + Q(mask));
+    ASSERT_EQ(r.code, 0) << r.out;
+    EXPECT_GT(CompareSkinMasks(cv::imread(mask.string(), cv::IMREAD_UNCHANGED), MakeExample(50).mask).F1(), 0.8) << context;
+  }
 }
 
 TEST(SkinCli, ClearErrors) {
@@ -281,6 +358,11 @@ TEST(SkinCli, ClearErrors) {
   EXPECT_EQ(r.code, 2) << r.out;
   EXPECT_THAT(r.out, HasSubstr("no frontal face"));
   EXPECT_FALSE(fs::exists(dir / "m.png"));
+  r = RunCli("-q train skin --no-face --context-folds 1 --manifest " + Q(dir / "a" / "manifest.csv") + " --out " +
+             Q(dir / "f.yml"));
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("context_folds must be in 2..10"));
+  EXPECT_FALSE(fs::exists(dir / "f.yml"));
   r = RunCli("skin " + Q(img) + " --method histogram --out " + Q(dir / "m.png"));
   EXPECT_EQ(r.code, 2) << r.out;
   EXPECT_THAT(r.out, HasSubstr("needs a trained model"));

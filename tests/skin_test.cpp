@@ -172,6 +172,48 @@ TEST(SkinForestAdaptive, ThresholdRisesAboveAWallOfMiddleVotes) {
   }
 }
 
+// The auto-context stage's cues on a designed probability map (100 x 50, so the box kernels are 3, 5
+// and 13 px and the offsets 6 px): a certain skin square of 400 px with chroma (0.4, 0.4), a face
+// sample of 100 px at 0.7, the rest 0 with chroma (0.6, 0.6).
+TEST(SkinContext, CuesOfADesignedProbabilityMap) {
+  const int rows = 50, cols = 100;
+  cv::Mat prob(rows, cols, CV_32F, cv::Scalar(0.f));
+  const cv::Rect square(20, 10, 20, 20), face(60, 20, 10, 10);
+  prob(square).setTo(1.f);
+  prob(face).setTo(0.7f);
+  cv::Mat features(rows * cols, internal::kForestFeatureCount, CV_32F);
+  for (int i = 0; i < features.rows; ++i) {
+    for (int f = 0; f < features.cols; ++f) features.at<float>(i, f) = float(f) + 0.001f * float(i % 7);
+    const bool in_square = square.contains(cv::Point(i % cols, i / cols));
+    features.at<float>(i, 3) = features.at<float>(i, 4) = in_square ? 0.4f : 0.6f;
+  }
+  const cv::Mat x = internal::ContextFeatures(features, prob, face);
+  ASSERT_EQ(x.rows, rows * cols);
+  ASSERT_EQ(x.cols, internal::kContextFeatureCount);
+  auto at = [&](int r, int c, int k) { return x.at<float>(r * cols + c, internal::kForestFeatureCount + k); };
+  // The first stage's features come first, unchanged.
+  EXPECT_EQ(cv::norm(x.colRange(0, internal::kForestFeatureCount), features, cv::NORM_INF), 0.0);
+  EXPECT_FLOAT_EQ(at(20, 30, 0), 1.f);
+  EXPECT_FLOAT_EQ(at(0, 0, 0), 0.f);
+  EXPECT_FLOAT_EQ(at(20, 30, 1), 1.f);         // 3 x 3 mean inside the square
+  EXPECT_NEAR(at(20, 40, 1), 1.f / 3, 1e-6);   // one of its three columns is in the square
+  EXPECT_NEAR(at(20, 46, 5), 1.f / 3, 1e-6);   // the same mean, 6 px to the left
+  EXPECT_NEAR(at(20, 34, 6), 1.f / 3, 1e-6);   // ... and 6 px to the right
+  EXPECT_NEAR(at(20, 30, 4), 0.f, 1e-6);       // no spread inside the square
+  EXPECT_GT(at(20, 40, 4), 0.4f);              // at its edge
+  EXPECT_FLOAT_EQ(at(20, 41, 9), 1.f);         // 5 x 5 maximum reaches 2 px out
+  EXPECT_FLOAT_EQ(at(20, 42, 9), 0.f);
+  EXPECT_NEAR(at(20, 30, 10), 0.0, 1e-3);      // on the confident skin's chroma
+  EXPECT_NEAR(at(0, 0, 10), 800.0, 1.0);       // 0.2 away in Cb and Cr, variance 1e-4
+  EXPECT_NEAR(at(0, 0, 11), 0.0, 1e-3);        // the confident background's chroma
+  EXPECT_NEAR(at(20, 30, 11), 800.0, 1.0);
+  EXPECT_NEAR(at(20, 30, 12), 0.7, 1e-6);      // P at the face
+  EXPECT_NEAR(at(20, 30, 13), 0.3, 1e-6);
+  // Without a face the reference is the mean P over P >= 0.5.
+  const cv::Mat y = internal::ContextFeatures(features, prob, cv::Rect());
+  EXPECT_NEAR(y.at<float>(0, internal::kForestFeatureCount + 12), (400 * 1.0 + 100 * 0.7) / 500, 1e-6);
+}
+
 TEST(SkinYcbcr, DetectsGaussianCentreAndReportsThreshold) {
   // Skin-like pixels near the Gaussian's mean on the left, saturated blue on the right.
   cv::Mat img(40, 40, CV_8UC3, cv::Scalar(255, 0, 0));

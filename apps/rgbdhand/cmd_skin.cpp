@@ -140,6 +140,7 @@ struct TrainOptions {
   SkinTrainParams params;
   int limit = 0;
   bool no_face = false;
+  bool no_context = false;
   std::string cascade = kDefaultFaceCascade;
 };
 
@@ -158,6 +159,7 @@ std::vector<SkinTrainingImage> LoadSet(const std::string& manifest, int limit, c
 
 void RunTrain(TrainOptions o, const GlobalOptions& g) {
   o.params.method = SkinMethodFromString(o.method);
+  o.params.context = !o.no_context;
   ThrowIfInvalid(o.params.Validate(), "train skin");
   std::vector<std::vector<SkinTrainingImage>> sets;
   for (const std::string& m : o.manifests) sets.push_back(LoadSet(m, o.limit, g));
@@ -404,6 +406,11 @@ void AddSkinCommands(CLI::App& app, const GlobalOptions& g) {
     cmd->add_option("--seed", o->params.seed, "Pixel sampling seed")->capture_default_str();
     cmd->add_option("--limit", o->limit, "Use at most this many images of each manifest; 0 = all")->capture_default_str();
     cmd->add_flag("--no-face", o->no_face, "forest: do not look for faces (no face-sample cues)");
+    cmd->add_flag("--no-context", o->no_context,
+                  "forest: train a single stage (no auto-context forest over the first stage's probabilities)");
+    cmd->add_option("--context-folds", o->params.context_folds,
+                    "forest: folds whose held-out first-stage probabilities train the context stage, 2..10")
+        ->capture_default_str();
     cmd->add_option("--cascade", o->cascade, "Haar face cascade for the face-sample cues")->capture_default_str();
     cmd->callback([o, &g] { RunTrain(*o, g); });
   }

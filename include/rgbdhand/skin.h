@@ -110,7 +110,7 @@ struct ForestSkinParams {
   /// Per-image threshold, off when 0: the adaptive rule of `ycbcr` (AdaptiveLikelihoodThreshold) on
   /// this image's votes, from adaptive_max down to `threshold` in steps of 0.05, so the threshold only
   /// rises (sure_skin and sure_background move out of its way). It drops plain walls and backdrops
-  /// whose votes sit in a band of their own (ECU: F1 0.743 -> 0.788) but costs close-ups recall
+  /// whose votes sit in a band of their own (single-stage forest, ECU: F1 0.743 -> 0.788) but costs close-ups recall
   /// (SFA 0.889 -> 0.862, Abdomen 0.863 -> 0.681), so it is off by default (docs/skin.md).
   /// 0 or in (threshold, 0.99].
   double adaptive_max = 0;
@@ -147,6 +147,9 @@ struct SkinModel {
   double theta = 1.0;  ///< Decision ratio chosen at training time.
   /// kForest only: the trained regression forest (mean vote = skin probability); null otherwise.
   cv::Ptr<cv::ml::RTrees> forest;
+  /// kForest, optional: the auto-context stage, a forest over the first stage's features and cues
+  /// read off its probabilities around each pixel (docs/skin.md); null for a single-stage model.
+  cv::Ptr<cv::ml::RTrees> context;
   int work_max_side = 320;  ///< kForest: images are classified at this longest side, then upsampled.
   std::vector<std::string> Validate() const;
 };
@@ -183,6 +186,10 @@ struct SkinTrainParams {
   int min_sample_count = 20;                ///< Smallest node the forest splits.
   int work_max_side = 320;                  ///< Longest side images are resized to for features.
   uint64_t seed = 1;                        ///< Pixel sampling and forest randomness.
+  /// Forest: train the auto-context second stage. Its training probabilities come from first-stage
+  /// forests trained without the image's fold (`context_folds` of them, 2..10).
+  bool context = true;
+  int context_folds = 2;
   std::vector<std::string> Validate() const;
 };
 

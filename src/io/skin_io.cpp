@@ -81,6 +81,11 @@ void SaveSkinModel(const fs::path& path, const SkinModel& model) {
     fs << "forest" << "{";
     model.forest->write(fs);
     fs << "}";
+    if (model.context) {
+      fs << "context" << "{";
+      model.context->write(fs);
+      fs << "}";
+    }
   }
   const std::string text = fs.releaseAndGetString();
   WriteFileAtomically(path, [&text](const fs::path& tmp) {
@@ -95,11 +100,11 @@ namespace {
 /// Empty when the trees read by cv::ml::RTrees::read are consistent enough to predict with; else
 /// what is wrong. read() checks little, and predict() follows node and split indices blindly
 /// (fuzzing, issue 10: a corrupt forest crashed SkinDetector::Detect).
-std::string ForestProblem(const cv::ml::RTrees& forest) {
+std::string ForestProblem(const cv::ml::RTrees& forest, int features) {
   if (!forest.isTrained()) return "";  // Validate() reports it
-  if (forest.getVarCount() != internal::kForestFeatureCount) {
+  if (forest.getVarCount() != features) {
     return "it takes " + std::to_string(forest.getVarCount()) + " features, the detector computes " +
-           std::to_string(internal::kForestFeatureCount);
+           std::to_string(features);
   }
   const std::vector<cv::ml::DTrees::Node>& nodes = forest.getNodes();
   const std::vector<cv::ml::DTrees::Split>& splits = forest.getSplits();
@@ -119,12 +124,51 @@ std::string ForestProblem(const cv::ml::RTrees& forest) {
   for (int i = 0; i < ns; ++i) {
     const cv::ml::DTrees::Split& sp = splits[static_cast<size_t>(i)];
     // (subsetOfs is not checked: it only means something for categorical variables, and ours are ordered.)
-    if (sp.varIdx < 0 || sp.varIdx >= internal::kForestFeatureCount || sp.next >= ns) {
+    if (sp.varIdx < 0 || sp.varIdx >= features || sp.next >= ns) {
       return "split " + std::to_string(i) + " is malformed (variable " + std::to_string(sp.varIdx) + ", next " +
              std::to_string(sp.next) + ")";
     }
   }
   return "";
+}
+
+/// The forest stored under `node` (named `name` in messages), checked to take `features` features.
+cv::Ptr<cv::ml::RTrees> ReadForest(const cv::FileNode& node, const std::string& name, int features, const fs::path& path) {
+  if (node.empty()) throw IoError("skin model " + path.string() + ": forest model without a '" + name + "' node");
+  // rgbdhand trains on ordered features only. A categorical variable (var_type 1) makes predict()
+  // look up a category map that the file may not have (fuzzing, issue 10: an OpenCV assertion in
+  // SkinDetector::Detect).
+  // The forest is a regression forest (skin probability): a classifier flag makes predict() look up
+  // class labels the file does not have (fuzzing: a SEGV inside OpenCV's RTrees::predict).
+  // Only the current format (3, what RTrees::write writes) with its variable types: OpenCV's
+  // reader of older formats dereferenced missing fields (fuzzing: a SEGV inside RTrees::read).
+  const cv::FileNode format = node["format"];
+  if (format.empty() || !format.isInt() || static_cast<int>(format) != 3 || !node["var_type"].isSeq()) {
+    throw IoError("skin model " + path.string() + ": the " + name + " must be in OpenCV's format 3 with its var_type list");
+  }
+  const cv::FileNode classifier = node["is_classifier"];
+  if (!classifier.empty() && (!classifier.isInt() || static_cast<int>(classifier) != 0)) {
+    throw IoError("skin model " + path.string() + ": the " + name + " must be a regression forest (is_classifier: 0)");
+  }
+  const cv::FileNode types = node["var_type"];
+  if (types.isSeq()) {
+    for (const cv::FileNode& t : types) {
+      if (!t.isInt() || static_cast<int>(t) != 0) {
+        throw IoError("skin model " + path.string() + ": the " + name + " has a categorical or malformed variable type "
+                      "(rgbdhand trains ordered features only)");
+      }
+    }
+  }
+  cv::Ptr<cv::ml::RTrees> forest = cv::ml::RTrees::create();
+  try {
+    forest->read(node);
+  } catch (const cv::Exception& e) {
+    throw IoError("skin model " + path.string() + ": unreadable " + name + " (" + e.err + ")");
+  }
+  if (const std::string problem = ForestProblem(*forest, features); !problem.empty()) {
+    throw IoError("skin model " + path.string() + ": inconsistent " + name + " (" + problem + ")");
+  }
+  return forest;
 }
 
 /// The fields of an opened model file. \throws IoError, or cv::Exception on a malformed field.
@@ -152,41 +196,9 @@ SkinModel ReadSkinModel(const cv::FileStorage& fs, const fs::path& path) {
   fs["skin_prob"] >> m.skin_prob;
   fs["nonskin_prob"] >> m.nonskin_prob;
   if (m.method == SkinMethod::kForest) {
-    const cv::FileNode node = fs["forest"];
-    if (node.empty()) throw IoError("skin model " + path.string() + ": forest model without a 'forest' node");
-    // rgbdhand trains on ordered features only. A categorical variable (var_type 1) makes predict()
-    // look up a category map that the file may not have (fuzzing, issue 10: an OpenCV assertion in
-    // SkinDetector::Detect).
-    // The forest is a regression forest (skin probability): a classifier flag makes predict() look up
-    // class labels the file does not have (fuzzing: a SEGV inside OpenCV's RTrees::predict).
-    // Only the current format (3, what RTrees::write writes) with its variable types: OpenCV's
-    // reader of older formats dereferenced missing fields (fuzzing: a SEGV inside RTrees::read).
-    const cv::FileNode format = node["format"];
-    if (format.empty() || !format.isInt() || static_cast<int>(format) != 3 || !node["var_type"].isSeq()) {
-      throw IoError("skin model " + path.string() + ": the forest must be in OpenCV's format 3 with its var_type list");
-    }
-    const cv::FileNode classifier = node["is_classifier"];
-    if (!classifier.empty() && (!classifier.isInt() || static_cast<int>(classifier) != 0)) {
-      throw IoError("skin model " + path.string() + ": the forest must be a regression forest (is_classifier: 0)");
-    }
-    const cv::FileNode types = node["var_type"];
-    if (types.isSeq()) {
-      for (const cv::FileNode& t : types) {
-        if (!t.isInt() || static_cast<int>(t) != 0) {
-          throw IoError("skin model " + path.string() + ": the forest has a categorical or malformed variable type "
-                        "(rgbdhand trains ordered features only)");
-        }
-      }
-    }
-    m.forest = cv::ml::RTrees::create();
-    try {
-      m.forest->read(node);
-    } catch (const cv::Exception& e) {
-      throw IoError("skin model " + path.string() + ": unreadable forest (" + e.err + ")");
-    }
-    if (const std::string problem = ForestProblem(*m.forest); !problem.empty()) {
-      throw IoError("skin model " + path.string() + ": inconsistent forest (" + problem + ")");
-    }
+    m.forest = ReadForest(fs["forest"], "forest", internal::kForestFeatureCount, path);
+    // The context stage is optional (single-stage models, and files written before it existed).
+    if (!fs["context"].empty()) m.context = ReadForest(fs["context"], "context", internal::kContextFeatureCount, path);
   }
   const std::vector<std::string> problems = m.Validate();
   if (!problems.empty()) throw IoError("skin model " + path.string() + ": incomplete or corrupt (" + problems.front() + ")");

@@ -375,6 +375,10 @@ SkinResult SkinDetector::Detect(const cv::Mat& bgr, const SkinSample& sample) co
       const cv::Mat features = internal::ForestFeatures(work, impl_->log_ratio, fm.bins, region);
       cv::Mat votes;
       fm.forest->predict(features, votes);
+      if (fm.context) {
+        const cv::Mat context = internal::ContextFeatures(features, votes.reshape(1, work.rows), region);
+        fm.context->predict(context, votes);
+      }
       cv::Mat prob = votes.reshape(1, work.rows);
       const ForestSkinParams fp = internal::ForestParamsForImage(prob, params_.forest);
       if (fp.grabcut_iterations > 0) prob = RefineByGrabCut(work, prob, fp);

@@ -159,6 +159,8 @@ std::vector<std::string> SkinModel::Validate() const {
   if (!(theta > 0) || !std::isfinite(theta)) out.push_back("theta must be > 0");
   if (method == SkinMethod::kForest && (forest.empty() || !forest->isTrained())) out.push_back("a forest model needs a trained forest");
   if (method == SkinMethod::kForest && (work_max_side < 16)) out.push_back("work_max_side must be >= 16");
+  if (method == SkinMethod::kForest && !context.empty() && !context->isTrained()) out.push_back("the context stage is not trained");
+  if (method != SkinMethod::kForest && !context.empty()) out.push_back("only a forest model has a context stage");
   return out;
 }
 
@@ -171,6 +173,7 @@ std::vector<std::string> SkinTrainParams::Validate() const {
   if (max_depth < 1 || max_depth > 30) out.push_back("max_depth must be in 1..30");
   if (min_sample_count < 1) out.push_back("min_sample_count must be >= 1");
   if (work_max_side < 16) out.push_back("work_max_side must be >= 16");
+  if (context && (context_folds < 2 || context_folds > 10)) out.push_back("context_folds must be in 2..10");
   return out;
 }
 

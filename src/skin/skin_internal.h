@@ -30,6 +30,16 @@ inline int Bin(int value, int bins) { return value * bins / 256; }
 cv::Mat ForestFeatures(const cv::Mat& bgr, const cv::Mat& log_ratio, int bins, const cv::Rect& sample);
 constexpr int kForestFeatureCount = 22;
 
+/// The second (auto-context) stage's features: the first stage's `features` (rows*cols x
+/// kForestFeatureCount) followed by kContextOnlyCount cues read off the first stage's skin
+/// probabilities `prob` (CV_32FC1, rows x cols): the probability, its box means at three scales and
+/// at four offsets, its local spread and maximum, the chroma distances to this image's confident skin
+/// and background by the first stage, and P against P at the face `sample` (in the probabilities'
+/// coordinates, may be empty). Rows = pixels in row-major order, CV_32F.
+cv::Mat ContextFeatures(const cv::Mat& features, const cv::Mat& prob, const cv::Rect& sample);
+constexpr int kContextOnlyCount = 14;
+constexpr int kContextFeatureCount = kForestFeatureCount + kContextOnlyCount;
+
 /// Picks the adaptive threshold from areas measured at thresholds[i] (descending).
 double PickAdaptiveThreshold(const std::vector<double>& thresholds, const std::vector<double>& areas);
 std::vector<double> AdaptiveThresholdSteps(double start, double min, double step);
