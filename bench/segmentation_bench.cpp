@@ -25,9 +25,10 @@ std::vector<RgbdFrame> BenchFrames(int hands, int people) {
   return frames;
 }
 
-void Run(benchmark::State& state, const std::vector<RgbdFrame>& frames, SegmentMethod method) {
+void Run(benchmark::State& state, const std::vector<RgbdFrame>& frames, SegmentMethod method, bool tight = false) {
   SegmentationParams p;
   p.method = method;
+  p.tight_edges = tight;
   const HandSegmenter seg(p);
   size_t i = 0;
   double people_ms = 0, hands_ms = 0;
@@ -57,6 +58,13 @@ void BM_SegmentFrame_TwoPeopleTwoHands(benchmark::State& state) {
   static const std::vector<RgbdFrame> frames = BenchFrames(2, 2);
   Run(state, frames, static_cast<SegmentMethod>(state.range(0)));
 }
+
+// The default method with --tight-edges (holes and flying pixels joined by their neighbours).
+void BM_SegmentFrame_TightEdges_OnePersonTwoHands(benchmark::State& state) {
+  static const std::vector<RgbdFrame> frames = BenchFrames(2, 1);
+  Run(state, frames, SegmentMethod::kSphere, true);
+}
+BENCHMARK(BM_SegmentFrame_TightEdges_OnePersonTwoHands)->Unit(benchmark::kMillisecond);
 
 void Methods(benchmark::internal::Benchmark* b) {
   for (int m = 0; m <= static_cast<int>(SegmentMethod::kSphereGrow); ++m) b->Arg(m);

@@ -2,6 +2,7 @@
 
 #include <fstream>
 #include <random>
+#include <set>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
@@ -256,6 +257,34 @@ TEST(GestureCli, FingertipsDumpFolderIsMadeFirst) {
                                           test::ShellQuote(dir / "new" / "dump"));
   EXPECT_EQ(ok.code, 0) << ok.out;
   EXPECT_TRUE(std::filesystem::is_directory(dir / "new" / "dump"));
+}
+
+// `curve --crop` on a designed silhouette writes the curve and finds its fingers; a crop too small
+// to hold a hand (1x1, 1x3) is "no hand found" with exit code 1, not an OpenCV assertion from the
+// forearm-side search, whose 2 px bands did not fit in it.
+TEST(GestureCli, CurveOfACropAndOfACropTooSmall) {
+  test::TempDir dir("gesture_cli_curve");
+  test::DesignedHand d;
+  d.finger_angles_deg = {60, 90, 120};
+  cv::imwrite((dir / "hand.png").string(), test::MakeDesignedHand(d).mask);
+  const test::CliResult ok = test::RunCli("curve " + test::ShellQuote(dir / "hand.png") + " --crop");
+  ASSERT_EQ(ok.code, 0) << ok.out;
+  std::ifstream csv(dir / "hand.png.curve.csv");
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line.rfind("bin,angle_deg", 0), 0u) << line;
+  std::set<int> fingers;
+  while (std::getline(csv, line)) fingers.insert(std::stoi(line.substr(line.rfind(',') + 1)));
+  EXPECT_EQ(fingers, (std::set<int>{0, 1, 2, 3}));
+  EXPECT_FALSE(cv::imread((dir / "hand.png.curve.png").string()).empty());
+  for (const cv::Size size : {cv::Size(1, 1), cv::Size(3, 1), cv::Size(1, 3)}) {
+    const std::filesystem::path tiny = dir / ("tiny" + std::to_string(size.width) + "x" + std::to_string(size.height) + ".png");
+    cv::imwrite(tiny.string(), cv::Mat(size, CV_8UC1, cv::Scalar(255)));
+    const test::CliResult r = test::RunCli("curve " + test::ShellQuote(tiny) + " --crop");
+    EXPECT_EQ(r.code, 1) << size << r.out;
+    EXPECT_NE(r.out.find("no hand found"), std::string::npos) << size << r.out;
+    EXPECT_EQ(r.out.find("OpenCV"), std::string::npos) << size << r.out;
+  }
 }
 
 TEST(GestureCli, TrainEvalAndKfoldOnCrops) {

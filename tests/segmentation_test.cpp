@@ -244,15 +244,56 @@ TEST(SegmentationEdgeHoles, FourNeighboursTakeTheHandsRimNotTheBackgroundsCorner
   EXPECT_NE(p.Validate()[0].find("edge_holes_connectivity"), std::string::npos);
 }
 
+// The tight rule on a designed edge: a 20x20 hand at 1000 mm before a wall at 2000 mm, with a ring
+// of holes (the wall's rim) round it. Along each side of the hand's own rim, from one corner, a
+// hole, a kept reading and a flying reading (1500 mm) follow one another; one rim pixel reads
+// 500 mm instead (something in front). Holes and flying pixels of the hand's rim join (two or three
+// kept neighbours each); no pixel of the wall's rim does (at most one kept rim pixel beside it); the
+// pixel in front does not. The 8-neighbour rule takes in much of the ring and none of the flying.
+TEST(SegmentationEdgeHoles, TightRuleTakesTheHandsRimAndLeavesTheBackgroundsRim) {
+  cv::Mat depth(40, 40, CV_16UC1, cv::Scalar(2000));
+  depth(cv::Rect(9, 9, 22, 22)).setTo(0);  // the wall's rim
+  depth(cv::Rect(10, 10, 20, 20)).setTo(1000);
+  const cv::Mat truth = depth == 1000;
+  const uint16_t kPattern[3] = {0, 1000, 1500};  // by the position along the side, corners first
+  for (int i = 0; i < 20; ++i) {
+    const uint16_t v = (i == 0 || i == 19) ? 0 : kPattern[i % 3];
+    depth.at<uint16_t>(10, 10 + i) = v;  // top, from the left
+    depth.at<uint16_t>(10 + i, 29) = v;  // right, from the top
+    depth.at<uint16_t>(29, 29 - i) = v;  // bottom, from the right
+    depth.at<uint16_t>(29 - i, 10) = v;  // left, from the bottom
+  }
+  depth.at<uint16_t>(10, 16) = 500;  // was a hole
+  cv::Mat expected = truth.clone();
+  expected.at<uint8_t>(10, 16) = 0;
+  const cv::Mat region = depth == 1000;  // what a depth band around the hand keeps
+  cv::Mat tight = region.clone();
+  internal::AddTightEdges(tight, depth, 1);
+  EXPECT_EQ(cv::countNonZero(tight != expected), 0);
+  cv::Mat eight = region.clone();
+  internal::AddDepthHoles(eight, depth, 1, 8);
+  EXPECT_GT(cv::countNonZero(eight & ~truth), 40);              // the wall's rim
+  EXPECT_EQ(cv::countNonZero(truth & ~eight & (depth == 1500)), 4 * 6);  // the flying rim pixels
+  // 0 adds nothing; bad types and sizes are errors.
+  cv::Mat same = region.clone();
+  internal::AddTightEdges(same, depth, 0);
+  EXPECT_EQ(cv::countNonZero(same != region), 0);
+  cv::Mat wrong_type;
+  depth.convertTo(wrong_type, CV_32F);
+  EXPECT_THROW(internal::AddTightEdges(same, wrong_type, 1), InvalidArgument);
+  EXPECT_THROW(internal::AddTightEdges(same, depth(cv::Rect(0, 0, 10, 10)), 1), InvalidArgument);
+}
+
 // On rendered frames (Kinect v2 noise: 60 % of the pixels on both sides of every edge are holes)
 // the mask through 4 neighbours is about as large as the true hand; through 8 (the default) it is
 // a rim wider: the pixels outside the truth are 4.0 % of the true area on these frames, against
 // 8.2 %.
 TEST(SegmentationEdgeHoles, FourNeighboursGiveAMaskNoRimWiderThanTheHand) {
   const SynthSequence seq(Scene(1, 1), FastKinect(), 11);
-  const auto Outside = [&](int connectivity, Match& m) {
+  const auto Outside = [&](int connectivity, Match& m, bool tight = false) {
     SegmentationParams p;
     p.edge_holes_connectivity = connectivity;
+    p.tight_edges = tight;
     const HandSegmenter seg(p);
     long truth = 0, outside = 0;
     for (int i = 0; i < 4; ++i) {
@@ -271,6 +312,14 @@ TEST(SegmentationEdgeHoles, FourNeighboursGiveAMaskNoRimWiderThanTheHand) {
   EXPECT_LT(four, 0.06);
   EXPECT_GT(eight, 0.07);
   EXPECT_GT(m4.MeanIou(), m8.MeanIou() + 0.005);
+  // The tight rule keeps most of the background's rim out too (5.4 % outside on these frames) and
+  // takes the hand's flying rim pixels in; at 1.2-1.8 m its IoU is between the two (its gain is on
+  // far hands, docs/segmentation.md).
+  Match mt;
+  const double tight = Outside(8, mt, true);
+  ASSERT_EQ(mt.found, 4);
+  EXPECT_LT(tight, eight - 0.02);
+  EXPECT_GT(mt.MeanIou(), m8.MeanIou() + 0.004);
 }
 
 // A hand-made metric scene: body at 1.5 m, a grey (non-skin) box in front at 1.0 m, the hand at

@@ -188,6 +188,18 @@ TEST(SkinModelIo, SingleStageForestAndBadContextStage) {
   const SkinDetector a(gc_off, std::make_shared<const SkinModel>(TrainSkinModel(sets, SmallForest())));
   const SkinDetector b(gc_off, std::make_shared<const SkinModel>(TrainSkinModel(sets, SmallForest())));
   EXPECT_EQ(cv::countNonZero(a.Detect(test_image.bgr).mask != b.Detect(test_image.bgr).mask), 0);
+
+  // GrabCut (on by default) seeds its k-means from the thread's cv::theRNG(): the detector starts it
+  // from a fixed state, so the mask does not depend on what the thread drew before, and gives the
+  // caller's state back untouched.
+  const SkinDetector gc_on(p, std::make_shared<const SkinModel>(back));
+  cv::theRNG() = cv::RNG(12345);
+  const cv::Mat first = gc_on.Detect(test_image.bgr).mask;
+  EXPECT_EQ(cv::theRNG().state, cv::RNG(12345).state);
+  for (uint64_t state : {7ULL, 0xdeadbeefULL}) {
+    cv::theRNG() = cv::RNG(state);
+    EXPECT_EQ(cv::countNonZero(gc_on.Detect(test_image.bgr).mask != first), 0) << state;
+  }
 }
 
 TEST(SkinModelIo, WrongKindMissingAndMismatchedMethod) {

@@ -172,15 +172,19 @@ std::optional<cv::Point2d> ArmHint(const cv::Mat& mask) {
                              {0, mask.rows - kBand, mask.cols, kBand},
                              {0, 0, kBand, mask.rows},
                              {mask.cols - kBand, 0, kBand, mask.rows}};
+  const cv::Rect whole(0, 0, mask.cols, mask.rows);
   int best = -1, best_count = 3;
   for (int i = 0; i < 4; ++i) {
-    const int n = cv::countNonZero(mask(sides[i]));
+    const cv::Rect side = sides[i] & whole;  // a crop narrower than the band: what of it there is
+    if (side.empty()) continue;
+    const int n = cv::countNonZero(mask(side));
     if (n > best_count) best_count = n, best = i;
   }
   // No side touched: crops of upright hands (the gesture sets) have the forearm below.
   if (best < 0) return cv::Point2d(0.5 * (mask.cols - 1), mask.rows - 1);
-  const cv::Moments m = cv::moments(mask(sides[best]), true);
-  return cv::Point2d(sides[best].x + m.m10 / m.m00, sides[best].y + m.m01 / m.m00);
+  const cv::Rect side = sides[best] & whole;
+  const cv::Moments m = cv::moments(mask(side), true);
+  return cv::Point2d(side.x + m.m10 / m.m00, side.y + m.m01 / m.m00);
 }
 
 GestureInput DescribeSilhouette(const cv::Mat& mask) {

@@ -219,6 +219,7 @@ struct SegOptions {
   double wrist_cut_radii = 0;
   std::string palm_center;
   int edge_holes = SegmentationParams{}.edge_holes_connectivity;
+  bool tight_edges = false;
 };
 
 void AddSegOptions(CLI::App& cmd, SegOptions& o, bool eval) {
@@ -242,6 +243,10 @@ void AddSegOptions(CLI::App& cmd, SegOptions& o, bool eval) {
                  "rim out (tighter masks) but breaks far, thin fingers apart (docs/segmentation.md)")
       ->capture_default_str()
       ->check(CLI::IsMember({4, 8}));
+  cmd.add_flag("--tight-edges", o.tight_edges,
+               "Tight silhouettes: an edge hole or a mixed (flying) reading behind the region joins it only where "
+               "two of its 8 neighbours are region pixels (mean IoU +0.06..0.09 on the synthetic sets; far, thin "
+               "fingers break apart, so pointing from 2-3 m suffers; replaces --edge-holes)");
   cmd.add_flag("--no-people", o.no_people, "Do not split the frame into people: all valid depth is one person");
   cmd.add_flag("--no-planes", o.no_planes, "Do not remove floor/ceiling planes before growing people");
 }
@@ -254,6 +259,7 @@ SegmentationParams MakeParams(const SegOptions& o, SegmentMethod method) {
   p.find_people = !o.no_people;
   p.planes.enabled = !o.no_planes;
   p.edge_holes_connectivity = o.edge_holes;
+  p.tight_edges = o.tight_edges;
   if (o.wrist_cut_radii > 0) p.shape.wrist_cut_palm_radii = o.wrist_cut_radii;
   if (!o.palm_center.empty()) p.shape.palm_center = *PalmCenterMethodFromString(o.palm_center);
   return p;

@@ -191,6 +191,14 @@ struct SegmentationParams {
   /// finger, two or three pixels wide and mostly holes, falls apart, and pointing loses its finger
   /// (docs/segmentation.md); so 8 is the default. 4 or 8.
   int edge_holes_connectivity = 8;
+  /// Tight silhouettes (off by default): instead of every hole next to the region, a hole or a
+  /// mixed ("flying") reading behind the region joins only where at least two of its eight
+  /// neighbours are region pixels, so the hand's own rim joins and the background's rim stays out,
+  /// and the hand's flying rim pixels join the mask (their readings are kept as measured).
+  /// Mean IoU 0.83..0.87 against 0.75..0.79 on the synthetic sets, but a far finger (2-3 px wide,
+  /// mostly lost) falls apart and pointing from 2-3 m gets worse (docs/segmentation.md): use it
+  /// where the masks are the product. Replaces edge_holes_connectivity when on.
+  bool tight_edges = false;
   std::vector<std::string> Validate() const;
 };
 

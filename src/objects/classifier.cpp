@@ -10,6 +10,7 @@
 
 #include <opencv2/ml.hpp>
 
+#include "internal/rng.h"
 #include "objects_internal.h"
 #include "rgbdhand/error.h"
 #include "rgbdhand/objects.h"
@@ -140,7 +141,7 @@ ObjectModel TrainObjectClassifier(const std::vector<std::vector<float>>& feature
       svm->setC(train_params.svm_c);
       svm->train(data);
     } else {
-      cv::theRNG().state = 0x0b1ec7;  // trainAuto's fold split: deterministic
+      const auto rng_scope = internal::ScopedTheRng::WithState(0x0b1ec7);  // trainAuto's fold split
       svm->trainAuto(data, train_params.auto_folds);
     }
     const cv::Mat sv = svm->getSupportVectors();  // linear: one compressed vector per decision function

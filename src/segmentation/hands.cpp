@@ -495,7 +495,11 @@ class Segmentation {
   // silhouette (mixed returns), and those pixels belong to the hand as often as to the background
   // (internal::AddDepthHoles says which ones are taken).
   void AddEdgeHoles(Region& reg) const {
-    internal::AddDepthHoles(reg.mask, depth_(reg.roi), p_.fill_edge_holes_px, p_.edge_holes_connectivity);
+    if (p_.tight_edges) {
+      internal::AddTightEdges(reg.mask, depth_(reg.roi), p_.fill_edge_holes_px);
+    } else {
+      internal::AddDepthHoles(reg.mask, depth_(reg.roi), p_.fill_edge_holes_px, p_.edge_holes_connectivity);
+    }
   }
 
   void Fuse(Region& reg) const {

@@ -46,4 +46,13 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& scale, const Seg
 /// 0 = nothing added.
 void AddDepthHoles(cv::Mat& mask, const cv::Mat& depth, int radius_px, int connectivity);
 
+/// The tight variant (`SegmentationParams::tight_edges`): a pixel within `radius_px` (chessboard)
+/// of `mask` joins it when it is a depth hole or a reading behind every mask pixel of its 3x3
+/// neighbourhood (a mixed, "flying" pixel between the region and what lies behind it), and at least
+/// two of its eight neighbours are mask pixels. The hand's own rim touches the hand's valid
+/// interior along a whole side (three mask neighbours); the background's rim touches only the
+/// hand's rim, whose pixels a ToF camera mostly loses or mixes, so it rarely has two. Readings in
+/// front of the region never join. 0 = nothing added.
+void AddTightEdges(cv::Mat& mask, const cv::Mat& depth, int radius_px);
+
 }  // namespace rgbdhand::internal

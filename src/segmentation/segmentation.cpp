@@ -205,6 +205,35 @@ void AddDepthHoles(cv::Mat& mask, const cv::Mat& depth, int radius_px, int conne
   mask |= grown & (depth == 0);
 }
 
+void AddTightEdges(cv::Mat& mask, const cv::Mat& depth, int radius_px) {
+  RequireType(mask, CV_8UC1, "AddTightEdges", "mask");
+  RequireType(depth, CV_16UC1, "AddTightEdges", "depth");
+  if (mask.size() != depth.size()) {
+    throw InvalidArgument("AddTightEdges: mask is " + SizeString(mask.size()) + " but depth is " +
+                          SizeString(depth.size()));
+  }
+  if (radius_px <= 0 || mask.empty()) return;
+  const cv::Mat square3(3, 3, CV_8UC1, cv::Scalar(1));
+  cv::Mat within;
+  cv::dilate(mask, within, cv::Mat(2 * radius_px + 1, 2 * radius_px + 1, CV_8UC1, cv::Scalar(1)));
+  cv::Mat ones, count;  // mask pixels in each 3x3 neighbourhood (the pixel itself is never one)
+  cv::threshold(mask, ones, 0, 1, cv::THRESH_BINARY);
+  cv::boxFilter(ones, count, CV_16U, {3, 3}, {-1, -1}, false, cv::BORDER_CONSTANT);
+  cv::Mat region_depth(depth.size(), CV_16UC1, cv::Scalar(0)), behind;  // farthest mask reading around
+  depth.copyTo(region_depth, mask);
+  cv::dilate(region_depth, behind, square3, {-1, -1}, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+  for (int r = 0; r < mask.rows; ++r) {
+    uint8_t* m = mask.ptr<uint8_t>(r);
+    const uint8_t* w = within.ptr<uint8_t>(r);
+    const uint16_t* d = depth.ptr<uint16_t>(r);
+    const uint16_t* n = count.ptr<uint16_t>(r);
+    const uint16_t* b = behind.ptr<uint16_t>(r);
+    for (int c = 0; c < mask.cols; ++c) {
+      if (!m[c] && w[c] && n[c] >= 2 && (d[c] == 0 || d[c] > b[c])) m[c] = 255;
+    }
+  }
+}
+
 }  // namespace internal
 
 cv::Mat SkinMaskAtDepth(const cv::Mat& depth, double depth_unit_m, const RgbdCalibration& calibration,

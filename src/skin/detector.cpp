@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "internal/check.h"
+#include "internal/rng.h"
 #include "rgbdhand/error.h"
 #include "rgbdhand/skin.h"
 #include "skin/skin_internal.h"
@@ -100,6 +101,7 @@ cv::Mat RefineByGrabCut(const cv::Mat& bgr, const cv::Mat& prob, const ForestSki
   if (fg < 50 || bg < 50) return prob;
   cv::Mat bgd_model, fgd_model;
   cv::Mat work = bgr.isContinuous() ? bgr : bgr.clone();
+  const internal::ScopedTheRng rng_scope(1);  // GrabCut's k-means start: the same mask every call
   cv::grabCut(work, gc, cv::Rect(), bgd_model, fgd_model, p.grabcut_iterations, cv::GC_INIT_WITH_MASK);
   cv::Mat out(prob.size(), CV_32F);
   for (int r = 0; r < gc.rows; ++r) {

@@ -10,6 +10,7 @@
 #include <opencv2/ml.hpp>
 
 #include "internal/check.h"
+#include "internal/rng.h"
 #include "rgbdhand/error.h"
 #include "rgbdhand/skin.h"
 #include "skin/skin_internal.h"
@@ -460,14 +461,9 @@ SkinModel TrainSkinModel(const std::vector<std::vector<SkinTrainingImage>>& sets
       if (progress) progress(++done, work_total);
     }
   }
-  // OpenCV's forests draw their bootstraps and variable subsets from the thread's cv::theRNG(), so
-  // a model would depend on what the thread did before. Training starts it from the seed (seed 1
-  // gives the state of a fresh thread, 0xffffffff) and hands the caller's state back at the end.
-  struct RngScope {
-    uint64_t saved = cv::theRNG().state;
-    explicit RngScope(uint64_t seed) { cv::theRNG() = cv::RNG(0xffffffffULL ^ (seed - 1)); }
-    ~RngScope() { cv::theRNG().state = saved; }
-  } rng_scope(params.seed);
+  // The forests draw from the thread's cv::theRNG(): start it from the seed, so a model does not
+  // depend on what the thread did before.
+  const internal::ScopedTheRng rng_scope(params.seed);
   auto train_forest = [&params](const cv::Mat& x, const std::vector<float>& y) {
     cv::Ptr<cv::ml::RTrees> rf = cv::ml::RTrees::create();
     rf->setMaxDepth(params.max_depth);
