@@ -6,7 +6,7 @@
 //   valgrind --tool=callgrind --toggle-collect='rgbdhand::Pipeline::Process*'
 //       rgbdhand_digest --scene 0 --step 10   (one command: the 40 frames BM_PipelineFrame/0 runs)
 //
-// Hashed per frame: person labels; per hand its mask, box, palm centre (pixels and metres), palm
+// Hashed per frame: person labels; per hand its mask, silhouette, box, palm centre (pixels and metres), palm
 // radius, contour, track id, frame gesture and confidence, ray and plane hit; the plane; the events.
 // One thread (as BM_PipelineFrame), FNV-1a over the bytes.
 
@@ -73,6 +73,7 @@ void AddFrame(const FrameResult& r, Digest& d) {
   for (const HandResult& x : r.hands) {
     const HandObservation& h = x.hand;
     d.Add(h.mask);
+    d.Add(h.Silhouette());
     d.Add(h.bbox_px);
     d.Add(h.palm_center_px);
     d.Add(h.palm_center_m);

@@ -322,6 +322,47 @@ TEST(SegmentationEdgeHoles, FourNeighboursGiveAMaskNoRimWiderThanTheHand) {
   EXPECT_GT(mt.MeanIou(), m8.MeanIou() + 0.004);
 }
 
+// The default silhouette: the tight rule's pixels, while the mask, contour and palm centre (what the
+// fingers and pointing use) stay those of the every-hole rule. On rendered frames it lies closer to
+// the truth than the mask (fewer pixels outside, higher IoU), and switching it off changes nothing
+// else.
+TEST(SegmentationEdgeHoles, SilhouetteIsTighterThanTheMaskAndLeavesTheAnalysisAlone) {
+  const SynthSequence seq(Scene(1, 1, 2.4, 2.9), FastKinect(), 11);
+  SegmentationParams off;
+  off.tight_silhouette = false;
+  const HandSegmenter with(SegmentationParams{}), without(off);
+  Match by_mask, by_silhouette;
+  long outside_mask = 0, outside_silhouette = 0;
+  for (int i = 0; i < 4; ++i) {
+    const SynthFrame f = seq.Render(i);
+    const SegmentationResult r = with.Segment(f.frame), r_off = without.Segment(f.frame);
+    ASSERT_EQ(r.hands.size(), r_off.hands.size());
+    SegmentationResult as_silhouette = r;
+    for (size_t k = 0; k < r.hands.size(); ++k) {
+      const HandObservation &h = r.hands[k], &o = r_off.hands[k];
+      EXPECT_TRUE(o.silhouette.empty());
+      ASSERT_EQ(h.silhouette.size(), h.mask.size());
+      EXPECT_EQ(cv::countNonZero(h.mask != o.mask), 0);
+      EXPECT_EQ(h.contour, o.contour);
+      EXPECT_EQ(h.palm_center_px, o.palm_center_px);
+      const cv::Mat outside = f.hand_mask(h.bbox_px) == 0;
+      outside_mask += cv::countNonZero(h.mask & outside);
+      outside_silhouette += cv::countNonZero(h.silhouette & outside);
+      as_silhouette.hands[k].mask = h.silhouette;
+      as_silhouette.hands[k].area_px = cv::countNonZero(h.silhouette);
+    }
+    Score(f, r, by_mask);
+    Score(f, as_silhouette, by_silhouette);
+    const cv::Mat painted = PaintHandSilhouettes(r.hands, f.frame.depth.size());
+    for (const HandObservation& h : r.hands) {
+      EXPECT_EQ(cv::countNonZero((painted(h.bbox_px) == h.id) != h.silhouette), 0);
+    }
+  }
+  ASSERT_GE(by_mask.found, 4);
+  EXPECT_LT(outside_silhouette * 4, outside_mask * 3);  // 146 against 231 pixels
+  EXPECT_GT(by_silhouette.MeanIou(), by_mask.MeanIou() + 0.03);
+}
+
 // A hand-made metric scene: body at 1.5 m, a grey (non-skin) box in front at 1.0 m, the hand at
 // 1.2 m, and a skin-coloured disc behind the hand at 1.4 m.
 struct SkinScene {

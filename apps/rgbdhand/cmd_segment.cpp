@@ -159,7 +159,7 @@ cv::Mat Overlay(const RgbdFrame& f, const SegmentationResult& r, const cv::Mat& 
     cv::Mat tint(roi.size(), roi.type(), col);
     cv::Mat blended;
     cv::addWeighted(roi, 0.55, tint, 0.45, 0, blended);
-    blended.copyTo(roi, h.mask);
+    blended.copyTo(roi, h.Silhouette());
     if (!h.contour.empty()) cv::polylines(out, std::vector<std::vector<cv::Point>>{h.contour}, true, col, 1, cv::LINE_AA);
     if (h.wrist_found) cv::line(out, h.wrist_a_px, h.wrist_b_px, cv::Scalar(255, 255, 0), 2, cv::LINE_AA);
     cv::circle(out, h.palm_center_px, std::max(1, int(std::lround(h.palm_radius_px))), cv::Scalar(0, 0, 255), 1,
@@ -320,7 +320,7 @@ void RunSegment(const SegmentCmd& o, const GlobalOptions& g) {
     ms_total += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     char name[16];
     std::snprintf(name, sizeof name, "%06d.png", i);
-    WriteImage(out / "hand_masks" / name, PaintHandLabels(r.hands, f.depth.size()));
+    WriteImage(out / "hand_masks" / name, PaintHandSilhouettes(r.hands, f.depth.size()));
     if (!r.hands.empty()) ++with_hand;
     else missed.push_back(src.Name(i));
     hands_total += int(r.hands.size());
@@ -420,9 +420,10 @@ void Score(const FrameGroundTruth& gt, const cv::Mat& gt_mask, const Segmentatio
   for (size_t gi = 0; gi < hands.size(); ++gi) {
     for (size_t pi = 0; pi < r.hands.size(); ++pi) {
       const HandObservation& p = r.hands[pi];
-      const int inter = cv::countNonZero((gt_mask(p.bbox_px) == hands[gi]->id) & p.mask);
+      const cv::Mat& pixels = p.Silhouette();  // the best estimate of the hand's pixels
+      const int inter = cv::countNonZero((gt_mask(p.bbox_px) == hands[gi]->id) & pixels);
       if (inter == 0) continue;
-      const double iou = double(inter) / double(gt_area[gi] + p.area_px - inter);
+      const double iou = double(inter) / double(gt_area[gi] + cv::countNonZero(pixels) - inter);
       pairs.push_back({iou, gi, pi});
     }
   }

@@ -34,6 +34,13 @@ struct HandObservation {
   // --- shape (issue 5) ---
   cv::Rect bbox_px;                ///< Bounding box of `mask` in the depth image.
   cv::Mat mask;                    ///< CV_8UC1 of bbox_px's size: 255 = hand (cut at the wrist).
+  /// The hand's pixels as best estimated at the depth edges (CV_8UC1 of bbox_px's size), or empty
+  /// when that is `mask` itself. `mask` is the support the contour, fingers and pointing use: where
+  /// the sensor lost the silhouette it takes every hole next to the hand, so that a far, thin finger
+  /// stays in one piece, and is then about a pixel too wide all round. The segmenter's silhouette
+  /// keeps only the holes and flying (mixed) pixels that two hand pixels touch
+  /// (SegmentationParams::tight_silhouette). Label images, overlays and `eval segment` use it.
+  cv::Mat silhouette;
   /// Outer contour of the mask (8-connected, depth-image coordinates), ordered for the contour
   /// curve: contour[0] is the wrist end `wrist_a`; walking forward goes around the fingers and reaches
   /// the other wrist end at contour[wrist_b_index]; the points after it run along the wrist back to
@@ -67,10 +74,15 @@ struct HandObservation {
   int finger_count = 0;
   std::string gesture;  ///< A label of the classifier's label set; empty = not classified.
   double gesture_confidence = 0;
+
+  /// `silhouette`, or `mask` when there is none.
+  const cv::Mat& Silhouette() const { return silhouette.empty() ? mask : silhouette; }
 };
 
 /// Paints hands into a CV_8UC1 label image of `size` (pixel = hand id, 0 = none), later hands over
 /// earlier ones where masks overlap. The convention of the synthetic ground truth's hand masks.
 cv::Mat PaintHandLabels(const std::vector<HandObservation>& hands, cv::Size size);
+/// The same from each hand's Silhouette() instead of its mask (what `segment` writes).
+cv::Mat PaintHandSilhouettes(const std::vector<HandObservation>& hands, cv::Size size);
 
 }  // namespace rgbdhand

@@ -163,6 +163,7 @@ void Visit(V& v, SegmentationParams& p) {
   v.Field("fill_edge_holes_px", p.fill_edge_holes_px);
   v.Field("edge_holes_connectivity", p.edge_holes_connectivity);
   v.Field("tight_edges", p.tight_edges);
+  v.Field("tight_silhouette", p.tight_silhouette);
   v.Section("planes", "floor and ceiling removal before people are grown", [&] {
     v.Field("enabled", p.planes.enabled);
     v.Field("max_planes", p.planes.max_planes);

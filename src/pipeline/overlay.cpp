@@ -64,10 +64,11 @@ void DrawHands(cv::Mat& img, const RgbdFrame& frame, const FrameResult& r, const
   // Tints first, then every outline, so one hand's tint never covers another's marks.
   for (const HandResult& hr : r.hands) {
     const HandObservation& h = hr.hand;
-    if (!tint || h.mask.empty()) continue;
+    const cv::Mat& pixels = h.Silhouette();
+    if (!tint || pixels.empty()) continue;
     const cv::Scalar col = IdColor(r.tracked ? hr.track_id : h.id);
     cv::Mat mask_big;
-    cv::resize(h.mask, mask_big, h.mask.size() * s, 0, 0, cv::INTER_NEAREST);
+    cv::resize(pixels, mask_big, pixels.size() * s, 0, 0, cv::INTER_NEAREST);
     const cv::Rect roi(h.bbox_px.x * s, h.bbox_px.y * s, mask_big.cols, mask_big.rows);
     const cv::Rect clipped = roi & cv::Rect(0, 0, img.cols, img.rows);
     if (clipped.area() == 0) continue;

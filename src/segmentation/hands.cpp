@@ -578,7 +578,12 @@ class Segmentation {
       Region again = RegionAround(*moved);
       if (again.arm_hint) reg = std::move(again);
     }
+    const bool silhouette = p_.tight_silhouette && !p_.tight_edges && p_.fill_edge_holes_px > 0;
+    cv::Mat kept_only;  // the region before its edge holes join (for the silhouette)
+    if (silhouette) kept_only = reg.mask.clone();
     AddEdgeHoles(reg);
+    cv::Mat with_holes;
+    if (silhouette) with_holes = reg.mask.clone();
     Fuse(reg);
     if (cv::countNonZero(reg.mask) < p_.candidates.min_hand_px) return std::nullopt;
     if (rough) *rough = reg;
@@ -591,7 +596,31 @@ class Segmentation {
     if (rough) *rough = reg;
     if (!h || !HandLike(*h)) return std::nullopt;
     h->person_id = cand.person_id;
+    if (silhouette) h->silhouette = Silhouette(*h, reg.roi, kept_only, with_holes);
     return h;
+  }
+
+  // The hand's mask less the edge holes the tight rule leaves out, plus the flying pixels it takes
+  // in that touch the mask (HandObservation::silhouette). `kept_only` and `with_holes` are the region
+  // (in `roi`) before and after its edge holes joined.
+  cv::Mat Silhouette(const HandObservation& h, cv::Rect roi, cv::Mat& kept_only, const cv::Mat& with_holes) const {
+    internal::AddTightEdges(kept_only, depth_(roi), p_.fill_edge_holes_px);
+    const cv::Rect in_roi = h.bbox_px - roi.tl();
+    const cv::Mat tight = kept_only(in_roi), loose = with_holes(in_roi);
+    cv::Mat touching;
+    cv::dilate(h.mask, touching, cv::Mat(3, 3, CV_8UC1, cv::Scalar(1)));
+    cv::Mat out = h.mask.clone();
+    for (int r = 0; r < out.rows; ++r) {
+      uint8_t* o = out.ptr<uint8_t>(r);
+      const uint8_t* t = tight.ptr<uint8_t>(r);
+      const uint8_t* l = loose.ptr<uint8_t>(r);
+      const uint8_t* n = touching.ptr<uint8_t>(r);
+      for (int c = 0; c < out.cols; ++c) {
+        if (o[c] && l[c] && !t[c]) o[c] = 0;              // an edge hole the tight rule leaves out
+        else if (!o[c] && n[c] && t[c] && !l[c]) o[c] = 255;  // a flying pixel it takes in
+      }
+    }
+    return out;
   }
 
   // Body centre: centroid of the person's pixels near its median depth (every second row and
