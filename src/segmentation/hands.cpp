@@ -596,17 +596,21 @@ class Segmentation {
     if (rough) *rough = reg;
     if (!h || !HandLike(*h)) return std::nullopt;
     h->person_id = cand.person_id;
-    if (silhouette) h->silhouette = Silhouette(*h, reg.roi, kept_only, with_holes);
+    if (silhouette) {
+      cv::Mat tight = kept_only;  // the region's kept pixels, then what the tight rule adds
+      internal::AddTightEdges(tight, depth_(reg.roi), p_.fill_edge_holes_px);
+      h->silhouette = Silhouette(*h, reg.roi, tight, with_holes);
+    }
     return h;
   }
 
   // The hand's mask less the edge holes the tight rule leaves out, plus the flying pixels it takes
-  // in that touch the mask (HandObservation::silhouette). `kept_only` and `with_holes` are the region
-  // (in `roi`) before and after its edge holes joined.
-  cv::Mat Silhouette(const HandObservation& h, cv::Rect roi, cv::Mat& kept_only, const cv::Mat& with_holes) const {
-    internal::AddTightEdges(kept_only, depth_(roi), p_.fill_edge_holes_px);
+  // in that touch the mask (HandObservation::silhouette). `tight_region` and `with_holes` are the
+  // region (in `roi`) grown by the tight rule and by the every-hole rule.
+  cv::Mat Silhouette(const HandObservation& h, cv::Rect roi, const cv::Mat& tight_region,
+                     const cv::Mat& with_holes) const {
     const cv::Rect in_roi = h.bbox_px - roi.tl();
-    const cv::Mat tight = kept_only(in_roi), loose = with_holes(in_roi);
+    const cv::Mat tight = tight_region(in_roi), loose = with_holes(in_roi);
     cv::Mat touching;
     cv::dilate(h.mask, touching, cv::Mat(3, 3, CV_8UC1, cv::Scalar(1)));
     cv::Mat out = h.mask.clone();
