@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "rgbdhand/hand_shape.h"
+#include "rgbdhand/segmentation.h"
 #include "rgbdhand/synth.h"
 
 namespace rgbdhand {
@@ -66,6 +67,22 @@ void BM_DescribeHand_KinectV2(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());  // items/s = hands/s
 }
 BENCHMARK(BM_DescribeHand_KinectV2)->Unit(benchmark::kMicrosecond);
+
+// The same hands with the segmenter's shape parameters: the wrist where the mask narrows, the palm
+// centre placed from the wrist (one more pass over the mask for the slab widths).
+void BM_DescribeHand_KinectV2_WristNarrowing(benchmark::State& state) {
+  const Scenes& s = BenchScenes();
+  const HandShapeParams params = SegmentationParams{}.shape;
+  size_t i = 0;
+  for (auto _ : state) {
+    const RgbdFrame& f = s.frames[i];
+    benchmark::DoNotOptimize(
+        DescribeHand(s.regions[i].mask, s.regions[i].box, {f.depth, f.depth_unit_m, f.calibration.depth}, params));
+    i = (i + 1) % s.regions.size();
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_DescribeHand_KinectV2_WristNarrowing)->Unit(benchmark::kMicrosecond);
 
 void BM_CleanHandMask_KinectV2(benchmark::State& state) {
   const Scenes& s = BenchScenes();

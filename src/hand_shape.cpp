@@ -303,6 +303,37 @@ bool ArmLikeEnd(const cv::Mat& work, const PalmCenter& palm, cv::Point2d dir, do
   return across.back() - across.front() >= 0.75 * palm.radius_px;
 }
 
+/// How far along `forearm` from the palm centre the mask first narrows below `fraction` of the
+/// palm's width (two palm radii): the width of each one-pixel slab across the axis, from 0.6 palm
+/// radii (past the middle of the palm circle) on. Beyond `extent_px` the mask is empty, which
+/// counts as narrow. The answer is the slab's near edge, at most `max_radii` palm radii.
+double WristNarrowing(const cv::Mat& work, const PalmCenter& palm, cv::Point2d forearm, double extent_px,
+                      double fraction, double max_radii) {
+  const double max_t = max_radii * palm.radius_px;
+  const int slabs = static_cast<int>(std::ceil(std::min(extent_px, max_t))) + 2;
+  std::vector<double> lo(static_cast<size_t>(slabs), 1e300), hi(static_cast<size_t>(slabs), -1e300);
+  const cv::Point2d perp(-forearm.y, forearm.x);
+  for (int r = 0; r < work.rows; ++r) {
+    const uint8_t* w = work.ptr<uint8_t>(r);
+    for (int c = 0; c < work.cols; ++c) {
+      if (!w[c]) continue;
+      const cv::Point2d q = cv::Point2d(c, r) - palm.px;
+      const long b = std::lround(Dot(q, forearm));
+      if (b < 0 || b >= slabs) continue;
+      const double s = Dot(q, perp);
+      lo[static_cast<size_t>(b)] = std::min(lo[static_cast<size_t>(b)], s);
+      hi[static_cast<size_t>(b)] = std::max(hi[static_cast<size_t>(b)], s);
+    }
+  }
+  const double narrow = fraction * 2 * palm.radius_px;
+  for (int b = static_cast<int>(std::ceil(0.6 * palm.radius_px)); b < slabs; ++b) {
+    const size_t i = static_cast<size_t>(b);
+    const double width = hi[i] >= lo[i] ? hi[i] - lo[i] + 1 : 0;
+    if (width < narrow) return std::min(b - 0.5, max_t);
+  }
+  return max_t;
+}
+
 /// Median of the valid depths (units) in a disc around `centre` (depth-image coordinates).
 double MedianDepthAround(const cv::Mat& depth, cv::Point2d centre, double radius_px) {
   const int rad = std::max(1, static_cast<int>(std::ceil(radius_px)));
@@ -382,6 +413,17 @@ std::vector<std::string> HandShapeParams::Validate() const {
   }
   if (!(palm_depth_offset_m >= 0 && palm_depth_offset_m <= 0.1)) {
     errors.push_back("palm_depth_offset_m must be in [0, 0.1] (got " + std::to_string(palm_depth_offset_m) + ")");
+  }
+  if (!(palm_center_from_wrist_palm_radii >= 0 && palm_center_from_wrist_palm_radii <= 4)) {
+    errors.push_back("palm_center_from_wrist_palm_radii must be in [0, 4] (got " +
+                     std::to_string(palm_center_from_wrist_palm_radii) + ")");
+  }
+  if (!(wrist_narrowing_fraction >= 0 && wrist_narrowing_fraction < 1)) {
+    errors.push_back("wrist_narrowing_fraction must be in [0, 1) (got " + std::to_string(wrist_narrowing_fraction) + ")");
+  }
+  if (!(wrist_cut_max_palm_radii >= 0.5 && wrist_cut_max_palm_radii <= 4)) {
+    errors.push_back("wrist_cut_max_palm_radii must be in [0.5, 4] (got " +
+                     std::to_string(wrist_cut_max_palm_radii) + ")");
   }
   if (!(palm_center_wrist_shift_palm_radii >= 0 && palm_center_wrist_shift_palm_radii <= 1)) {
     errors.push_back("palm_center_wrist_shift_palm_radii must be in [0, 1] (got " +
@@ -517,8 +559,8 @@ std::optional<HandObservation> DescribeHand(const cv::Mat& mask, const cv::Rect&
     }
   }
 
-  // Wrist cut: remove everything beyond the line at wrist_cut_palm_radii palm radii.
-  const double cut_t = params.wrist_cut_palm_radii * dt.radius_px;
+  // Wrist cut: remove everything beyond the line at wrist_cut_palm_radii palm radii, or farther
+  // out where the mask narrows to a wrist (WristNarrowing).
   double extent = 0;  // how far the mask reaches on the forearm side
   for (int r = 0; r < work.rows; ++r) {
     const uint8_t* w = work.ptr<uint8_t>(r);
@@ -526,6 +568,12 @@ std::optional<HandObservation> DescribeHand(const cv::Mat& mask, const cv::Rect&
       if (w[c]) extent = std::max(extent, Dot(cv::Point2d(c, r) - dt.px, forearm));
     }
   }
+  double cut_t = params.wrist_cut_palm_radii * dt.radius_px;
+  if (params.wrist_narrowing_fraction > 0) {
+    cut_t = std::max(cut_t, WristNarrowing(work, dt, forearm, extent, params.wrist_narrowing_fraction,
+                                           params.wrist_cut_max_palm_radii));
+  }
+  const cv::Point2d first_centre = dt.px;  // the frame of cut_t and wrist_t
   const double beyond = extent - cut_t;
   HandObservation hand;
   hand.wrist_found = false;
@@ -569,9 +617,15 @@ std::optional<HandObservation> DescribeHand(const cv::Mat& mask, const cv::Rect&
   hand.palm_center_erosion_px = (erosion.found ? erosion.px : dt.px) + to_image;
   hand.palm_center_px = chosen.px + to_image;
   hand.palm_radius_px = chosen.radius_px;
-  if (params.palm_center_wrist_shift_palm_radii > 0) {
-    // Shift towards the wrist, staying inside the mask.
-    const cv::Point2d shifted = chosen.px + forearm * (params.palm_center_wrist_shift_palm_radii * chosen.radius_px);
+  // Move the centre along the axis, towards the wrist: to palm_center_from_wrist_palm_radii from
+  // the wrist line when there is one, else by palm_center_wrist_shift_palm_radii; it stays inside
+  // the mask.
+  double shift = params.palm_center_wrist_shift_palm_radii * chosen.radius_px;
+  if (hand.wrist_found && params.palm_center_from_wrist_palm_radii > 0) {
+    shift = wrist_t - params.palm_center_from_wrist_palm_radii * chosen.radius_px - Dot(chosen.px - first_centre, forearm);
+  }
+  if (shift != 0) {
+    const cv::Point2d shifted = chosen.px + forearm * shift;
     const cv::Point sp(static_cast<int>(std::lround(shifted.x)), static_cast<int>(std::lround(shifted.y)));
     if (sp.x >= 0 && sp.y >= 0 && sp.x < work.cols && sp.y < work.rows && work.at<uint8_t>(sp)) {
       hand.palm_center_px = shifted + to_image;

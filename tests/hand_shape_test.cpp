@@ -11,6 +11,7 @@
 #include "rgbdhand/error.h"
 #include "rgbdhand/hand.h"
 #include "rgbdhand/hand_shape.h"
+#include "rgbdhand/segmentation.h"
 #include "rgbdhand/synth.h"
 #include "support/synthetic.h"
 
@@ -192,18 +193,31 @@ TEST(HandShape, DescribeHandCutsTheForearmEnteringFromTheBorder) {
   EXPECT_NEAR(hand->palm_center_dt_px.y, 70, 4.0);
   EXPECT_NEAR(hand->palm_radius_px, 22.5, 2.0);
   // The reported centre is the inscribed circle's, moved towards the wrist.
-  const double shift = HandShapeParams{}.palm_center_wrist_shift_palm_radii * hand->palm_radius_px;
+  const HandShapeParams defaults;
   EXPECT_NEAR(hand->palm_center_px.x, hand->palm_center_dt_px.x, 0.5);
-  EXPECT_NEAR(hand->palm_center_px.y, hand->palm_center_dt_px.y + shift, 0.5);
+  EXPECT_NEAR(hand->palm_center_px.y, hand->palm_center_dt_px.y + defaults.palm_center_wrist_shift_palm_radii * hand->palm_radius_px, 0.5);
   const auto unshifted = DescribeHand(m, {0, 0, m.cols, m.rows}, {}, {.palm_center_wrist_shift_palm_radii = 0});
   ASSERT_TRUE(unshifted.has_value());
   EXPECT_EQ(unshifted->palm_center_px, unshifted->palm_center_dt_px);
+  // Nothing is left below the cut line (wrist_cut_palm_radii palm radii below the centre), and the
+  // mask reaches it.
+  const int cut_row = static_cast<int>(hand->palm_center_dt_px.y + defaults.wrist_cut_palm_radii * hand->palm_radius_px) + 1;
+  EXPECT_LE(hand->bbox_px.br().y, cut_row + 1);
+  EXPECT_GE(hand->bbox_px.br().y, cut_row - 2);
+  EXPECT_LT(hand->bbox_px.br().y, 125);
+  // With the segmenter's rule the forearm (26 px), narrower than 0.7 palm widths already inside the
+  // palm circle, nearer than the fixed cut, leaves the fixed cut; the centre is placed
+  // palm_center_from_wrist_palm_radii palm radii above the wrist line.
+  const HandShapeParams frames = SegmentationParams{}.shape;
+  ASSERT_GT(frames.wrist_narrowing_fraction, 0);
+  const auto narrowing = DescribeHand(m, {0, 0, m.cols, m.rows}, {}, frames);
+  ASSERT_TRUE(narrowing.has_value());
+  EXPECT_EQ(narrowing->bbox_px, hand->bbox_px);
+  EXPECT_NEAR(narrowing->palm_center_px.x, hand->palm_center_dt_px.x, 0.5);
+  EXPECT_NEAR(narrowing->palm_center_px.y,
+              narrowing->bbox_px.br().y - frames.palm_center_from_wrist_palm_radii * narrowing->palm_radius_px, 1.5);
   EXPECT_NEAR(hand->axis_dir.x, 0, 0.1);
   EXPECT_NEAR(hand->axis_dir.y, -1, 0.05);
-  // Nothing is left below the cut line (wrist_cut_palm_radii palm radii below the centre).
-  const int cut_row = static_cast<int>(hand->palm_center_dt_px.y + HandShapeParams{}.wrist_cut_palm_radii * hand->palm_radius_px) + 1;
-  EXPECT_LE(hand->bbox_px.br().y, cut_row + 1);
-  EXPECT_LT(hand->bbox_px.br().y, 125);
   // The contour starts at the right wrist end, walks around the fingers, and reaches the left one.
   ASSERT_GT(hand->wrist_b_index, 0);
   EXPECT_GT(hand->wrist_a_px.x, 80);
@@ -218,6 +232,65 @@ TEST(HandShape, DescribeHandCutsTheForearmEnteringFromTheBorder) {
   EXPECT_FALSE(hand->metric);
   EXPECT_TRUE(std::isnan(hand->palm_center_m.x));
   EXPECT_EQ(hand->area_px, cv::countNonZero(hand->mask));
+}
+
+/// Fingers held together: one block as wide as the palm (36 px) from row -36 to the knuckles at 0,
+/// the palm from 0 to the wrist at row 40, and a forearm 22 px wide from the wrist down through
+/// the bottom border; rows relative to `knuckles_row`, centred on column 60.
+cv::Mat FlatHand(int knuckles_row) {
+  cv::Mat m(180, 120, CV_8UC1, cv::Scalar(0));
+  cv::rectangle(m, cv::Rect(42, knuckles_row - 36, 36, 76), cv::Scalar(255), cv::FILLED);
+  cv::rectangle(m, cv::Rect(49, knuckles_row + 40, 22, 180), cv::Scalar(255), cv::FILLED);
+  return m;
+}
+
+TEST(HandShape, WristCutAtTheNarrowingOfAFlatHand) {
+  // The inscribed circle (radius 18) slides along the whole 76 px block, so the distance maximum's
+  // plateau is centred near the knuckles, and a cut 1.5 radii below it runs through the palm.
+  const cv::Mat m = FlatHand(60);
+  const auto hand = DescribeHand(m, {0, 0, m.cols, m.rows}, {}, SegmentationParams{}.shape);
+  ASSERT_TRUE(hand.has_value());
+  ASSERT_TRUE(hand->wrist_found);
+  EXPECT_NEAR(hand->palm_radius_px, 18, 1.5);
+  EXPECT_NEAR(hand->axis_dir.y, -1, 0.02);
+  // Cut where the forearm begins: the whole palm is kept, no forearm row.
+  EXPECT_NEAR(hand->bbox_px.br().y, 100, 1);
+  EXPECT_EQ(hand->bbox_px.y, 24);
+  // The palm centre is the palm's middle (row 80), not the block's.
+  EXPECT_NEAR(hand->palm_center_px.x, 59.5, 1);
+  EXPECT_NEAR(hand->palm_center_px.y, 80, 2);
+  // The wrist ends lie at the wrist line (within the band of 0.15 radii the ends are chosen in).
+  EXPECT_NEAR(hand->wrist_a_px.y, 98, 3);
+  EXPECT_NEAR(hand->wrist_b_px.y, 98, 3);
+
+  // The fixed cut alone (HandShapeParams' defaults), and the centre shifted from the inscribed
+  // circle: into the palm.
+  const auto fixed = DescribeHand(m, {0, 0, m.cols, m.rows}, {});
+  ASSERT_TRUE(fixed.has_value());
+  EXPECT_LT(fixed->bbox_px.br().y, 96) << "the fixed cut runs through the palm";
+  EXPECT_LT(fixed->palm_center_px.y, 76);
+}
+
+TEST(HandShape, WristCutNeverFartherThanTheMaximum) {
+  // A mask as wide as the palm all the way down never narrows: the cut stops at
+  // wrist_cut_max_palm_radii radii; below wrist_cut_palm_radii the fixed cut stands.
+  cv::Mat m(200, 120, CV_8UC1, cv::Scalar(0));
+  cv::rectangle(m, cv::Rect(42, 20, 36, 180), cv::Scalar(255), cv::FILLED);
+  // The first centre is the middle of the plateau (rows 36..183): row 109.5; radius 18.
+  const auto far = DescribeHand(m, {0, 0, m.cols, m.rows}, {},
+                                {.wrist_narrowing_fraction = 0.7, .wrist_cut_max_palm_radii = 2.5}, cv::Point2d(60, 199));
+  const auto near = DescribeHand(m, {0, 0, m.cols, m.rows}, {},
+                                 {.wrist_narrowing_fraction = 0.7, .wrist_cut_max_palm_radii = 0.5}, cv::Point2d(60, 199));
+  ASSERT_TRUE(far.has_value() && near.has_value());
+  ASSERT_TRUE(far->wrist_found && near->wrist_found);
+  EXPECT_NEAR(far->bbox_px.br().y, 109.5 + 2.5 * 18, 2.5);
+  EXPECT_NEAR(near->bbox_px.br().y, 109.5 + 1.5 * 18, 2.5);
+  EXPECT_THAT(HandShapeParams{.wrist_cut_max_palm_radii = 5}.Validate(),
+              testing::Contains(HasSubstr("wrist_cut_max_palm_radii")));
+  EXPECT_THAT(HandShapeParams{.wrist_narrowing_fraction = 1}.Validate(),
+              testing::Contains(HasSubstr("wrist_narrowing_fraction")));
+  EXPECT_THAT(HandShapeParams{.palm_center_from_wrist_palm_radii = -1}.Validate(),
+              testing::Contains(HasSubstr("palm_center_from_wrist_palm_radii")));
 }
 
 TEST(HandShape, DescribeHandFollowsARotatedHand) {

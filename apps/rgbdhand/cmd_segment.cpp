@@ -217,6 +217,7 @@ struct SegOptions {
   bool no_people = false;
   bool no_planes = false;
   double wrist_cut_radii = 0;
+  double wrist_narrowing = SegmentationParams{}.shape.wrist_narrowing_fraction;
   std::string palm_center;
   int edge_holes = SegmentationParams{}.edge_holes_connectivity;
   bool tight_edges = false;
@@ -236,6 +237,12 @@ void AddSegOptions(CLI::App& cmd, SegOptions& o, bool eval) {
   cmd.add_option("--max-hands", o.max_hands, "Hands per person at most, 1 or 2")->capture_default_str()->check(CLI::Range(1, 2));
   cmd.add_option("--wrist-cut-radii", o.wrist_cut_radii, "Wrist cut this many palm radii from the palm centre (default " + Number(HandShapeParams{}.wrist_cut_palm_radii) + ")")
       ->check(CLI::Range(0.5, 4.0));
+  cmd.add_option("--wrist-narrowing", o.wrist_narrowing,
+                 "The wrist cut moves out (up to " + Number(SegmentationParams{}.shape.wrist_cut_max_palm_radii) +
+                     " palm radii) to where the mask narrows below this fraction of the palm's width, and the palm "
+                     "centre is placed from that wrist line; 0 = the fixed cut and the old centre (docs/segmentation.md)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 0.99));
   cmd.add_option("--palm-center", o.palm_center, "Palm centre used: dt (distance-transform maximum) or erosion")
       ->check(CLI::IsMember({"", "dt", "erosion"}));
   cmd.add_option("--edge-holes", o.edge_holes,
@@ -261,6 +268,8 @@ SegmentationParams MakeParams(const SegOptions& o, SegmentMethod method) {
   p.edge_holes_connectivity = o.edge_holes;
   p.tight_edges = o.tight_edges;
   if (o.wrist_cut_radii > 0) p.shape.wrist_cut_palm_radii = o.wrist_cut_radii;
+  p.shape.wrist_narrowing_fraction = o.wrist_narrowing;
+  if (o.wrist_narrowing == 0) p.shape.palm_center_from_wrist_palm_radii = 0;
   if (!o.palm_center.empty()) p.shape.palm_center = *PalmCenterMethodFromString(o.palm_center);
   return p;
 }

@@ -46,6 +46,12 @@ struct HandShapeParams {
   /// (wrist to knuckles) where the synthetic ground truth, and anatomy, put the centre; 0 = no shift.
   /// The default is measured on the synthetic scenes (docs/segmentation.md). 0..1.
   double palm_center_wrist_shift_palm_radii = 0.45;
+  /// When the wrist is cut, the reported palm centre lies instead this many palm radii from the
+  /// wrist line towards the fingers, on the hand axis through the distance maximum: the palm is a
+  /// little longer than wide (wrist to knuckles about 1.15 palm widths), so its middle is about
+  /// 1.1 radii from the wrist, wherever the fingers pull the inscribed circle. 0 = the shift above
+  /// (the default here; the segmenter's hands use 1.1, SegmentationParams::shape). 0..4.
+  double palm_center_from_wrist_palm_radii = 0;
   /// The palm centre in metres lies this far behind the palm surface seen at the centre pixel, along
   /// the viewing ray (half a palm's thickness); 0 = on the surface. 0..0.1 m.
   double palm_depth_offset_m = 0.015;
@@ -54,6 +60,16 @@ struct HandShapeParams {
   bool cut_wrist = true;           ///< Remove the forearm.
   double wrist_cut_palm_radii = 1.5;  ///< The cut is perpendicular to the hand axis, this many palm
                                       ///< radii from the palm centre on the forearm side; 0.5..4.
+  /// The cut moves farther out, up to wrist_cut_max_palm_radii, to where the mask first narrows
+  /// below this fraction of the palm's width (two palm radii) on its way from the palm centre along
+  /// the forearm: the wrist. Fingers held together stretch the plateau of the distance maximum
+  /// towards the knuckles, and the fixed cut then runs through the lower palm. A narrowing nearer
+  /// than wrist_cut_palm_radii leaves the fixed cut; none within reach cuts at the maximum.
+  /// 0 = the fixed cut only (the default here, for dataset crops; the segmenter's hands use 0.7,
+  /// SegmentationParams::shape; docs/segmentation.md). [0, 1).
+  double wrist_narrowing_fraction = 0;
+  double wrist_cut_max_palm_radii = 2.0;  ///< See wrist_narrowing_fraction; 0.5..4 (below wrist_cut_palm_radii
+                                          ///< the fixed cut stands).
   double min_forearm_palm_radii = 0.3;  ///< No cut (wrist_found = false) when the mask extends less than
                                         ///< this beyond the cut line and the forearm side is known (an arm
                                         ///< hint, or the mask touches the frame border); >= 0.
@@ -99,8 +115,10 @@ struct HandDepth {
 /// mask touches the crop's border; else away from the fingers (what an opening with a disc of a palm
 /// radius removes, when that is a fair share of the mask); else towards an end cut flat like an arm
 /// (one wide run at its extremity, where fingers end in narrow tips); else the end reaching farther.
-/// The cut is perpendicular to the axis at wrist_cut_palm_radii palm radii from the centre; the
-/// palm centre and radius are then measured again on the cut mask.
+/// The cut is perpendicular to the axis at wrist_cut_palm_radii palm radii from the centre, or
+/// farther out where the mask narrows to a wrist (wrist_narrowing_fraction); the palm centre and
+/// radius are then measured again on the cut mask, and the reported centre placed from the wrist
+/// line (palm_center_from_wrist_palm_radii).
 /// Returns nullopt when nothing is left after cleaning.
 std::optional<HandObservation> DescribeHand(const cv::Mat& mask, const cv::Rect& bbox_px,
                                             const HandDepth& depth, const HandShapeParams& params = {},

@@ -149,10 +149,13 @@ void Visit(V& v, HandShapeParams& p) {
   v.Field("palm_center", p.palm_center);
   v.Field("dt_plateau_fraction", p.dt_plateau_fraction);
   v.Field("palm_center_wrist_shift_palm_radii", p.palm_center_wrist_shift_palm_radii);
+  v.Field("palm_center_from_wrist_palm_radii", p.palm_center_from_wrist_palm_radii);
   v.Field("palm_depth_offset_m", p.palm_depth_offset_m);
   v.Field("erosion_stop_fraction", p.erosion_stop_fraction);
   v.Field("cut_wrist", p.cut_wrist);
   v.Field("wrist_cut_palm_radii", p.wrist_cut_palm_radii);
+  v.Field("wrist_narrowing_fraction", p.wrist_narrowing_fraction);
+  v.Field("wrist_cut_max_palm_radii", p.wrist_cut_max_palm_radii);
   v.Field("min_forearm_palm_radii", p.min_forearm_palm_radii);
   v.Field("min_forearm_palm_radii_unhinted", p.min_forearm_palm_radii_unhinted);
 }
