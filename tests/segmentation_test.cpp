@@ -284,6 +284,53 @@ TEST(SegmentationEdgeHoles, TightRuleTakesTheHandsRimAndLeavesTheBackgroundsRim)
   EXPECT_THROW(internal::AddTightEdges(same, depth(cv::Rect(0, 0, 10, 10)), 1), InvalidArgument);
 }
 
+// The silhouette's rim rule on a designed straight edge: a 21x21 hand at 1000 mm before a wall at
+// 2000 mm. The hand's own rim keeps every second reading (corners included) and loses the others
+// (holes, and flying readings at 1500 mm, in turn); the wall's rim round it is holes with a flying
+// reading every fifth pixel; one rim pixel reads 500 mm (something in front). Every lost pixel of the
+// hand's rim shares an edge with the interior and joins; a pixel of the wall's rim shares an edge
+// with one rim pixel at most, and where that one was lost its two kept corner neighbours are not
+// enough: nothing of the wall's rim joins, so the result is the hand exactly (less the pixel in
+// front). The "two of eight" rule of AddTightEdges takes in the wall's rim beside every lost pixel.
+TEST(SegmentationEdgeHoles, RimRuleTakesTheHandsRimAndNoneOfTheWallsBesideTwoKeptCorners) {
+  cv::Mat depth(41, 41, CV_16UC1, cv::Scalar(2000));
+  depth(cv::Rect(9, 9, 23, 23)).setTo(0);  // the wall's rim
+  for (int i = 0; i < 23; i += 5) {
+    depth.at<uint16_t>(9, 9 + i) = depth.at<uint16_t>(31, 9 + i) = 1500;
+    depth.at<uint16_t>(9 + i, 9) = depth.at<uint16_t>(9 + i, 31) = 1500;
+  }
+  depth(cv::Rect(10, 10, 21, 21)).setTo(1000);
+  const cv::Mat truth = depth == 1000;
+  for (int i = 1; i < 20; i += 2) {  // odd positions along each side are lost; the corners are kept
+    const uint16_t v = i % 4 == 1 ? 0 : 1500;
+    depth.at<uint16_t>(10, 10 + i) = depth.at<uint16_t>(30, 10 + i) = v;
+    depth.at<uint16_t>(10 + i, 10) = depth.at<uint16_t>(10 + i, 30) = v;
+  }
+  depth.at<uint16_t>(10, 13) = 500;  // was flying
+  cv::Mat expected = truth.clone();
+  expected.at<uint8_t>(10, 13) = 0;
+  const cv::Mat region = depth == 1000;  // what a depth band around the hand keeps
+  cv::Mat ruled = region.clone();
+  internal::AddRimPixels(ruled, depth);
+  EXPECT_EQ(cv::countNonZero(ruled != expected), 0);
+  cv::Mat two_of_eight = region.clone();
+  internal::AddTightEdges(two_of_eight, depth, 1);
+  EXPECT_GE(cv::countNonZero(two_of_eight & ~truth), 4 * 9);  // beside each lost pixel but the corners'
+  EXPECT_EQ(cv::countNonZero(truth & ~two_of_eight), 1);
+  // A border pixel counts what lies inside the image only; bad types and sizes are errors.
+  cv::Mat corner(3, 3, CV_8UC1, cv::Scalar(0));
+  corner.at<uint8_t>(0, 1) = corner.at<uint8_t>(1, 0) = 255;
+  internal::AddRimPixels(corner, cv::Mat(3, 3, CV_16UC1, cv::Scalar(0)));
+  EXPECT_EQ(corner.at<uint8_t>(0, 0), 255);  // two edge neighbours
+  EXPECT_EQ(corner.at<uint8_t>(1, 1), 255);  // two edge neighbours
+  EXPECT_EQ(corner.at<uint8_t>(2, 2), 0);    // none
+  cv::Mat wrong_type;
+  depth.convertTo(wrong_type, CV_32F);
+  cv::Mat same = region.clone();
+  EXPECT_THROW(internal::AddRimPixels(same, wrong_type), InvalidArgument);
+  EXPECT_THROW(internal::AddRimPixels(same, depth(cv::Rect(0, 0, 10, 10))), InvalidArgument);
+}
+
 // On rendered frames (Kinect v2 noise: 60 % of the pixels on both sides of every edge are holes)
 // the mask through 4 neighbours is about as large as the true hand; through 8 (the default) it is
 // a rim wider: the pixels outside the truth are 4.0 % of the true area on these frames, against
@@ -322,7 +369,7 @@ TEST(SegmentationEdgeHoles, FourNeighboursGiveAMaskNoRimWiderThanTheHand) {
   EXPECT_GT(mt.MeanIou(), m8.MeanIou() + 0.004);
 }
 
-// The default silhouette: the tight rule's pixels, while the mask, contour and palm centre (what the
+// The default silhouette: the rim rule's pixels, while the mask, contour and palm centre (what the
 // fingers and pointing use) stay those of the every-hole rule. On rendered frames it lies closer to
 // the truth than the mask (fewer pixels outside, higher IoU), and switching it off changes nothing
 // else.
@@ -359,8 +406,8 @@ TEST(SegmentationEdgeHoles, SilhouetteIsTighterThanTheMaskAndLeavesTheAnalysisAl
     }
   }
   ASSERT_GE(by_mask.found, 4);
-  EXPECT_LT(outside_silhouette * 4, outside_mask * 3);  // 146 against 231 pixels
-  EXPECT_GT(by_silhouette.MeanIou(), by_mask.MeanIou() + 0.03);
+  EXPECT_LT(outside_silhouette * 3, outside_mask * 2);  // 123 against 239 pixels
+  EXPECT_GT(by_silhouette.MeanIou(), by_mask.MeanIou() + 0.04);  // 0.824 against 0.765
 }
 
 // A hand-made metric scene: body at 1.5 m, a grey (non-skin) box in front at 1.0 m, the hand at

@@ -38,8 +38,9 @@ struct HandObservation {
   /// when that is `mask` itself. `mask` is the support the contour, fingers and pointing use: where
   /// the sensor lost the silhouette it takes every hole next to the hand, so that a far, thin finger
   /// stays in one piece, and is then about a pixel too wide all round. The segmenter's silhouette
-  /// keeps only the holes and flying (mixed) pixels that two hand pixels touch
-  /// (SegmentationParams::tight_silhouette). Label images, overlays and `eval segment` use it.
+  /// keeps only the holes and flying (mixed) pixels that share an edge with the hand's kept pixels
+  /// and touch enough of them (the rim rule, SegmentationParams::tight_silhouette), and none of the
+  /// holes the mask's closing swept in. Label images, overlays and `eval segment` use it.
   cv::Mat silhouette;
   /// Outer contour of the mask (8-connected, depth-image coordinates), ordered for the contour
   /// curve: contour[0] is the wrist end `wrist_a`; walking forward goes around the fingers and reaches

@@ -203,11 +203,13 @@ struct SegmentationParams {
   /// mostly lost) falls apart and pointing from 2-3 m gets worse (docs/segmentation.md): use it
   /// where the masks are the product. Replaces edge_holes_connectivity when on.
   bool tight_edges = false;
-  /// Each hand's HandObservation::silhouette by the tight rule (on by default): the hand's mask less
-  /// the holes the tight rule leaves out, plus the flying pixels it takes in next to the mask. The
+  /// Each hand's HandObservation::silhouette by the rim rule (on by default): the hand's mask less
+  /// every depth hole the rule leaves out (the every-hole rule's ring and what the closing swept
+  /// in), plus the flying pixels it takes in next to the mask. A hole or flying pixel joins when it
+  /// shares an edge with a region pixel and 2 x edge + corner neighbours in the region >= 3. The
   /// mask, contour, fingers and pointing do not change; label images, overlays and `eval segment`
-  /// get the tighter pixels (sphere mean IoU 0.82..0.86 instead of 0.75..0.79 on the synthetic
-  /// sets, docs/segmentation.md). Nothing to do when tight_edges is on (the mask is tight already).
+  /// get the tighter pixels (sphere mean IoU 0.85..0.89 against 0.75..0.79 for the mask on the
+  /// synthetic sets, docs/segmentation.md). Nothing to do when tight_edges is on (the mask is tight already).
   bool tight_silhouette = true;
   std::vector<std::string> Validate() const;
 };

@@ -582,8 +582,6 @@ class Segmentation {
     cv::Mat kept_only;  // the region before its edge holes join (for the silhouette)
     if (silhouette) kept_only = reg.mask.clone();
     AddEdgeHoles(reg);
-    cv::Mat with_holes;
-    if (silhouette) with_holes = reg.mask.clone();
     Fuse(reg);
     if (cv::countNonZero(reg.mask) < p_.candidates.min_hand_px) return std::nullopt;
     if (rough) *rough = reg;
@@ -597,31 +595,34 @@ class Segmentation {
     if (!h || !HandLike(*h)) return std::nullopt;
     h->person_id = cand.person_id;
     if (silhouette) {
-      cv::Mat tight = kept_only;  // the region's kept pixels, then what the tight rule adds
-      internal::AddTightEdges(tight, depth_(reg.roi), p_.fill_edge_holes_px);
-      h->silhouette = Silhouette(*h, reg.roi, tight, with_holes);
+      cv::Mat ruled = kept_only.clone();  // the region's kept pixels, then what the rim rule adds
+      internal::AddRimPixels(ruled, depth_(reg.roi));
+      h->silhouette = Silhouette(*h, reg.roi, kept_only, ruled);
     }
     return h;
   }
 
-  // The hand's mask less the edge holes the tight rule leaves out, plus the flying pixels it takes
-  // in that touch the mask (HandObservation::silhouette). `tight_region` and `with_holes` are the
-  // region (in `roi`) grown by the tight rule and by the every-hole rule.
-  cv::Mat Silhouette(const HandObservation& h, cv::Rect roi, const cv::Mat& tight_region,
-                     const cv::Mat& with_holes) const {
+  // The hand's mask with its rim decided by the rim rule (internal::AddRimPixels): a depth hole of
+  // the mask stays only where the rule takes it, so the every-hole rule's ring and the holes the
+  // closing swept into the mask go; a flying pixel the rule takes in next to the mask joins.
+  // `kept` is the region's pixels with a reading and `ruled` the same grown by the rule, both in
+  // `roi`. (Putting back the hole pockets the silhouette encloses was measured and dropped: on the
+  // synthetic sets they are gaps between fingers more often than lost patches of the hand.)
+  cv::Mat Silhouette(const HandObservation& h, cv::Rect roi, const cv::Mat& kept, const cv::Mat& ruled) const {
     const cv::Rect in_roi = h.bbox_px - roi.tl();
-    const cv::Mat tight = tight_region(in_roi), loose = with_holes(in_roi);
+    const cv::Mat k = kept(in_roi), t = ruled(in_roi), depth = depth_(h.bbox_px);
     cv::Mat touching;
     cv::dilate(h.mask, touching, cv::Mat(3, 3, CV_8UC1, cv::Scalar(1)));
     cv::Mat out = h.mask.clone();
     for (int r = 0; r < out.rows; ++r) {
       uint8_t* o = out.ptr<uint8_t>(r);
-      const uint8_t* t = tight.ptr<uint8_t>(r);
-      const uint8_t* l = loose.ptr<uint8_t>(r);
+      const uint8_t* kr = k.ptr<uint8_t>(r);
+      const uint8_t* tr = t.ptr<uint8_t>(r);
       const uint8_t* n = touching.ptr<uint8_t>(r);
+      const uint16_t* d = depth.ptr<uint16_t>(r);
       for (int c = 0; c < out.cols; ++c) {
-        if (o[c] && l[c] && !t[c]) o[c] = 0;              // an edge hole the tight rule leaves out
-        else if (!o[c] && n[c] && t[c] && !l[c]) o[c] = 255;  // a flying pixel it takes in
+        if (o[c] && !tr[c] && d[c] == 0) o[c] = 0;                    // a hole the rule leaves out
+        else if (!o[c] && n[c] && tr[c] && !kr[c] && d[c] != 0) o[c] = 255;  // a flying pixel it takes in
       }
     }
     return out;

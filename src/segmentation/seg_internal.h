@@ -55,4 +55,16 @@ void AddDepthHoles(cv::Mat& mask, const cv::Mat& depth, int radius_px, int conne
 /// front of the region never join. 0 = nothing added.
 void AddTightEdges(cv::Mat& mask, const cv::Mat& depth, int radius_px);
 
+/// The silhouette's rim rule (`HandObservation::silhouette`): a depth hole or a flying pixel (a
+/// reading behind every mask pixel of its 3x3 neighbourhood) joins `mask` when at least one of its
+/// four edge neighbours is a mask pixel and 2 x (edge neighbours in the mask) + (corner neighbours
+/// in the mask) >= 3, all counted on `mask` as given (one pass, one pixel deep). A ToF camera loses
+/// or mixes the pixels on both sides of a silhouette, each side one pixel wide. A pixel of the
+/// hand's own rim shares an edge with the hand's valid interior (on a straight edge one edge and two
+/// corner neighbours, on a 45-degree edge two edge neighbours); a pixel of the background's rim
+/// touches the interior at most through one corner (45-degree edges) and otherwise only the hand's
+/// rim, whose pixels are mostly lost, so it joins only where two or more of those kept their
+/// depth. The "two of eight" rule of AddTightEdges takes that corner plus any one kept rim pixel.
+void AddRimPixels(cv::Mat& mask, const cv::Mat& depth);
+
 }  // namespace rgbdhand::internal

@@ -234,6 +234,39 @@ void AddTightEdges(cv::Mat& mask, const cv::Mat& depth, int radius_px) {
   }
 }
 
+void AddRimPixels(cv::Mat& mask, const cv::Mat& depth) {
+  RequireType(mask, CV_8UC1, "AddRimPixels", "mask");
+  RequireType(depth, CV_16UC1, "AddRimPixels", "depth");
+  if (mask.size() != depth.size()) {
+    throw InvalidArgument("AddRimPixels: mask is " + SizeString(mask.size()) + " but depth is " +
+                          SizeString(depth.size()));
+  }
+  if (mask.empty()) return;
+  const int rows = mask.rows, cols = mask.cols;
+  // Padded 0/1 copy (so the neighbours of border pixels need no tests) and the farthest mask
+  // reading of each 3x3 neighbourhood.
+  cv::Mat in(rows + 2, cols + 2, CV_8UC1, cv::Scalar(0));
+  cv::threshold(mask, in(cv::Rect(1, 1, cols, rows)), 0, 1, cv::THRESH_BINARY);
+  cv::Mat region_depth(depth.size(), CV_16UC1, cv::Scalar(0)), behind;
+  depth.copyTo(region_depth, mask);
+  cv::dilate(region_depth, behind, cv::Mat(3, 3, CV_8UC1, cv::Scalar(1)), {-1, -1}, 1, cv::BORDER_CONSTANT,
+             cv::Scalar(0));
+  for (int r = 0; r < rows; ++r) {
+    const uint8_t* up = in.ptr<uint8_t>(r) + 1;  // padded rows r, r + 1, r + 2 = image rows r - 1, r, r + 1
+    const uint8_t* mid = in.ptr<uint8_t>(r + 1) + 1;
+    const uint8_t* down = in.ptr<uint8_t>(r + 2) + 1;
+    const uint16_t* d = depth.ptr<uint16_t>(r);
+    const uint16_t* b = behind.ptr<uint16_t>(r);
+    uint8_t* m = mask.ptr<uint8_t>(r);
+    for (int c = 0; c < cols; ++c) {
+      if (mid[c] || (d[c] != 0 && d[c] <= b[c])) continue;
+      const int edge = up[c] + down[c] + mid[c - 1] + mid[c + 1];
+      const int corner = up[c - 1] + up[c + 1] + down[c - 1] + down[c + 1];
+      if (edge >= 1 && 2 * edge + corner >= 3) m[c] = 255;
+    }
+  }
+}
+
 }  // namespace internal
 
 cv::Mat SkinMaskAtDepth(const cv::Mat& depth, double depth_unit_m, const RgbdCalibration& calibration,
