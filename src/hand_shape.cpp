@@ -352,6 +352,35 @@ double MedianDepthAround(const cv::Mat& depth, cv::Point2d centre, double radius
   return *mid;
 }
 
+// Readings farther than this from the centre's median are not the palm (the body behind, a
+// flying pixel), metres.
+constexpr double kRingBandM = 0.1;
+
+// Median reading of the mask pixels between r_in and r_out (pixels) from `centre` (box
+// coordinates) that lie within `band` units of `z_centre`; 0 when fewer than 4 do.
+double PalmRingDepth(const cv::Mat& depth, const cv::Mat& mask, cv::Point2d centre, double r_in, double r_out,
+                     double z_centre, double band) {
+  std::vector<uint16_t> values;
+  const int r0 = std::max(0, static_cast<int>(std::floor(centre.y - r_out)));
+  const int r1 = std::min(depth.rows - 1, static_cast<int>(std::ceil(centre.y + r_out)));
+  const int c0 = std::max(0, static_cast<int>(std::floor(centre.x - r_out)));
+  const int c1 = std::min(depth.cols - 1, static_cast<int>(std::ceil(centre.x + r_out)));
+  for (int r = r0; r <= r1; ++r) {
+    const uint16_t* d = depth.ptr<uint16_t>(r);
+    const uint8_t* m = mask.ptr<uint8_t>(r);
+    const double dy = r - centre.y;
+    for (int c = c0; c <= c1; ++c) {
+      if (!m[c] || !d[c] || std::abs(d[c] - z_centre) > band) continue;
+      const double dx = c - centre.x, q = dx * dx + dy * dy;
+      if (q >= r_in * r_in && q <= r_out * r_out) values.push_back(d[c]);
+    }
+  }
+  if (values.size() < 4) return 0;
+  auto mid = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
+  std::nth_element(values.begin(), mid, values.end());
+  return *mid;
+}
+
 }  // namespace
 
 namespace internal {
@@ -413,6 +442,9 @@ std::vector<std::string> HandShapeParams::Validate() const {
   }
   if (!(palm_depth_offset_m >= 0 && palm_depth_offset_m <= 0.1)) {
     errors.push_back("palm_depth_offset_m must be in [0, 0.1] (got " + std::to_string(palm_depth_offset_m) + ")");
+  }
+  if (!(palm_surface_ring_from >= 0 && palm_surface_ring_from < 1)) {
+    errors.push_back("palm_surface_ring_from must be in [0, 1) (got " + std::to_string(palm_surface_ring_from) + ")");
   }
   if (!(palm_center_from_wrist_palm_radii >= 0 && palm_center_from_wrist_palm_radii <= 4)) {
     errors.push_back("palm_center_from_wrist_palm_radii must be in [0, 4] (got " +
@@ -712,7 +744,16 @@ std::optional<HandObservation> DescribeHand(const cv::Mat& mask, const cv::Rect&
         hand.area_m2 = area_m2 + (hand.area_px - valid) * z * z / (fx * fy);
         double z_palm = MedianDepthAround(depth.depth, hand.palm_center_px, 0.5 * hand.palm_radius_px) * depth.depth_unit_m;
         if (z_palm <= 0) z_palm = hand.mean_depth_m;
-        const cv::Point3d surface = BackProject(depth.intrinsics, hand.palm_center_px.x, hand.palm_center_px.y, z_palm);
+        double z_surface = z_palm;
+        if (params.palm_surface_ring_from > 0) {
+          const double ring = PalmRingDepth(roi, hand.mask, hand.palm_center_px - cv::Point2d(hand.bbox_px.tl()),
+                                            params.palm_surface_ring_from * hand.palm_radius_px,
+                                            hand.palm_radius_px, z_palm / depth.depth_unit_m,
+                                            kRingBandM / depth.depth_unit_m) *
+                              depth.depth_unit_m;
+          z_surface = std::max(z_surface, ring);
+        }
+        const cv::Point3d surface = BackProject(depth.intrinsics, hand.palm_center_px.x, hand.palm_center_px.y, z_surface);
         hand.palm_center_m = surface * (1.0 + params.palm_depth_offset_m / cv::norm(surface));
         hand.palm_radius_m = hand.palm_radius_px * z_palm / fx;
       }

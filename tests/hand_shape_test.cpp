@@ -363,6 +363,50 @@ TEST(HandShape, MetricMeasuresFromAPlane) {
             3);
 }
 
+// The palm surface behind which the metric centre lies: a designed hand on a plane at 0.8 m whose
+// palm disc's middle (0.6 palm radii) stands 4 cm nearer, as a fist's curled fingers do. The
+// surface is taken from the disc's outer part (0.7..1 radii, at 0.8 m), not from the middle; with
+// palm_surface_ring_from = 0 it is the middle's 0.76 m. A middle that lies behind the outer part (a
+// hollow) keeps its own depth: the rule only moves the surface back.
+TEST(HandShape, PalmSurfaceIsTheOuterPalmDiscWhenSomethingStandsBeforeItsMiddle) {
+  RgbdCalibration calib = test::SmallCalibration();
+  calib.depth.width = 160;
+  calib.depth.height = 160;
+  calib.depth.cx = 79.5;
+  calib.depth.cy = 79.5;
+  const cv::Mat plane = test::PlaneDepth(calib.depth, 0.8, 0.001);
+  const cv::Mat full = DesignedHand({160, 160}, {80, 70}, 22, 5, 159);
+  const cv::Rect box = cv::boundingRect(full);
+  const HandShapeParams at_surface{.palm_depth_offset_m = 0};
+  const auto flat = DescribeHand(full(box), box, {plane, 0.001, calib.depth}, at_surface, cv::Point2d(80, 150));
+  ASSERT_TRUE(flat.has_value());
+  EXPECT_NEAR(flat->palm_center_m.z, 0.8, 1e-9);
+  const auto WithMiddleAt = [&](uint16_t middle_mm) {
+    cv::Mat depth = plane.clone();
+    cv::circle(depth, cv::Point(cvRound(flat->palm_center_px.x), cvRound(flat->palm_center_px.y)),
+               cvRound(0.6 * flat->palm_radius_px), cv::Scalar(middle_mm), cv::FILLED);
+    return depth;
+  };
+  const cv::Mat fist = WithMiddleAt(760);
+  const auto a = DescribeHand(full(box), box, {fist, 0.001, calib.depth}, at_surface, cv::Point2d(80, 150));
+  ASSERT_TRUE(a.has_value());
+  EXPECT_EQ(a->palm_center_px, flat->palm_center_px);
+  EXPECT_NEAR(a->palm_center_m.z, 0.8, 1e-9);
+  HandShapeParams middle_only = at_surface;
+  middle_only.palm_surface_ring_from = 0;
+  const auto b = DescribeHand(full(box), box, {fist, 0.001, calib.depth}, middle_only, cv::Point2d(80, 150));
+  ASSERT_TRUE(b.has_value());
+  EXPECT_NEAR(b->palm_center_m.z, 0.76, 1e-9);
+  const auto hollow = DescribeHand(full(box), box, {WithMiddleAt(840), 0.001, calib.depth}, at_surface,
+                                   cv::Point2d(80, 150));
+  ASSERT_TRUE(hollow.has_value());
+  EXPECT_NEAR(hollow->palm_center_m.z, 0.84, 1e-9);
+  HandShapeParams bad;
+  bad.palm_surface_ring_from = 1;
+  ASSERT_EQ(bad.Validate().size(), 1u);
+  EXPECT_NE(bad.Validate()[0].find("palm_surface_ring_from"), std::string::npos);
+}
+
 TEST(HandShape, RelativeDepthGivesNoMetricMeasures) {
   cv::Mat depth(160, 160, CV_16UC1, cv::Scalar(40));
   const cv::Mat m = DesignedHand({160, 160}, {80, 70}, 22, 5, 159);

@@ -218,6 +218,7 @@ struct SegOptions {
   bool no_planes = false;
   double wrist_cut_radii = 0;
   double wrist_narrowing = SegmentationParams{}.shape.wrist_narrowing_fraction;
+  double palm_surface_ring = SegmentationParams{}.shape.palm_surface_ring_from;
   std::string palm_center;
   int edge_holes = SegmentationParams{}.edge_holes_connectivity;
   bool tight_edges = false;
@@ -241,6 +242,12 @@ void AddSegOptions(CLI::App& cmd, SegOptions& o, bool eval) {
                  "The wrist cut moves out (up to " + Number(SegmentationParams{}.shape.wrist_cut_max_palm_radii) +
                      " palm radii) to where the mask narrows below this fraction of the palm's width, and the palm "
                      "centre is placed from that wrist line; 0 = the fixed cut and the old centre (docs/segmentation.md)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 0.99));
+  cmd.add_option("--palm-surface-ring", o.palm_surface_ring,
+                 "The palm surface behind the metric palm centre is the median depth of the palm disc's outer part, "
+                 "from this fraction of the palm radius out, when that lies behind its middle (a fist's curled "
+                 "fingers stand in front of the palm); 0 = the depth at the middle (docs/segmentation.md)")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 0.99));
   cmd.add_option("--palm-center", o.palm_center, "Palm centre used: dt (distance-transform maximum) or erosion")
@@ -269,6 +276,7 @@ SegmentationParams MakeParams(const SegOptions& o, SegmentMethod method) {
   p.tight_edges = o.tight_edges;
   if (o.wrist_cut_radii > 0) p.shape.wrist_cut_palm_radii = o.wrist_cut_radii;
   p.shape.wrist_narrowing_fraction = o.wrist_narrowing;
+  p.shape.palm_surface_ring_from = o.palm_surface_ring;
   if (o.wrist_narrowing == 0) p.shape.palm_center_from_wrist_palm_radii = 0;
   if (!o.palm_center.empty()) p.shape.palm_center = *PalmCenterMethodFromString(o.palm_center);
   return p;

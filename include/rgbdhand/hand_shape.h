@@ -55,6 +55,13 @@ struct HandShapeParams {
   /// The palm centre in metres lies this far behind the palm surface seen at the centre pixel, along
   /// the viewing ray (half a palm's thickness); 0 = on the surface. 0..0.1 m.
   double palm_depth_offset_m = 0.015;
+  /// The palm surface that offset is taken from: the median reading of the mask's pixels between
+  /// this fraction of the palm radius and the palm radius from the centre (the outer part of the
+  /// palm disc), when that lies behind the median reading around the centre pixel. What stands in
+  /// front of the palm at its middle (a fist's curled fingers, a thumb folded across the palm) is
+  /// not the palm's surface: seen from the front, a fist's sides are at its middle's depth.
+  /// 0 = the centre's median only (the rule before 2026-12-21). [0, 1).
+  double palm_surface_ring_from = 0.7;
   double erosion_stop_fraction = 0.05;  ///< kErosion: stop when the region is below this fraction of the
                                         ///< original area (or would vanish); (0, 1).
   bool cut_wrist = true;           ///< Remove the forearm.

@@ -151,6 +151,7 @@ void Visit(V& v, HandShapeParams& p) {
   v.Field("palm_center_wrist_shift_palm_radii", p.palm_center_wrist_shift_palm_radii);
   v.Field("palm_center_from_wrist_palm_radii", p.palm_center_from_wrist_palm_radii);
   v.Field("palm_depth_offset_m", p.palm_depth_offset_m);
+  v.Field("palm_surface_ring_from", p.palm_surface_ring_from);
   v.Field("erosion_stop_fraction", p.erosion_stop_fraction);
   v.Field("cut_wrist", p.cut_wrist);
   v.Field("wrist_cut_palm_radii", p.wrist_cut_palm_radii);
