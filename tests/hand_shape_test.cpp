@@ -329,12 +329,18 @@ TEST(HandShape, NoCutWhenTheMaskEndsAtTheWrist) {
   EXPECT_NEAR(hand->wrist_b_px.y, 100, 2);
 }
 
-TEST(HandShape, MetricMeasuresFromAPlane) {
+// The small test calibration with a 160x160 depth image centred on (79.5, 79.5).
+RgbdCalibration Calibration160() {
   RgbdCalibration calib = test::SmallCalibration();  // depth 64x48
   calib.depth.width = 160;
   calib.depth.height = 160;
   calib.depth.cx = 79.5;
   calib.depth.cy = 79.5;
+  return calib;
+}
+
+TEST(HandShape, MetricMeasuresFromAPlane) {
+  const RgbdCalibration calib = Calibration160();
   const cv::Mat depth = test::PlaneDepth(calib.depth, 0.8, 0.001);
   const cv::Mat full = DesignedHand({160, 160}, {80, 70}, 22, 5, 159);
   // The segmenter's ROI: the hand's bounding box, with a hint on the forearm.
@@ -369,11 +375,7 @@ TEST(HandShape, MetricMeasuresFromAPlane) {
 // palm_surface_ring_from = 0 it is the middle's 0.76 m. A middle that lies behind the outer part (a
 // hollow) keeps its own depth: the rule only moves the surface back.
 TEST(HandShape, PalmSurfaceIsTheOuterPalmDiscWhenSomethingStandsBeforeItsMiddle) {
-  RgbdCalibration calib = test::SmallCalibration();
-  calib.depth.width = 160;
-  calib.depth.height = 160;
-  calib.depth.cx = 79.5;
-  calib.depth.cy = 79.5;
+  const RgbdCalibration calib = Calibration160();
   const cv::Mat plane = test::PlaneDepth(calib.depth, 0.8, 0.001);
   const cv::Mat full = DesignedHand({160, 160}, {80, 70}, 22, 5, 159);
   const cv::Rect box = cv::boundingRect(full);
