@@ -303,22 +303,43 @@ bool ArmLikeEnd(const cv::Mat& work, const PalmCenter& palm, cv::Point2d dir, do
   return across.back() - across.front() >= 0.75 * palm.radius_px;
 }
 
+/// How far the mask reaches along `forearm` from the palm centre (pixels).
+double MaskExtent(const cv::Mat& work, cv::Point2d centre, cv::Point2d forearm) {
+  double extent = 0;
+  for (int r = 0; r < work.rows; ++r) {
+    const uint8_t* w = work.ptr<uint8_t>(r);
+    for (int c = 0; c < work.cols; ++c) {
+      if (w[c]) extent = std::max(extent, Dot(cv::Point2d(c, r) - centre, forearm));
+    }
+  }
+  return extent;
+}
+
+struct Narrowing {
+  double extent_px;  ///< MaskExtent, from the same pass
+  double cut_t;      ///< the wrist's distance along the forearm
+};
+
 /// How far along `forearm` from the palm centre the mask first narrows below `fraction` of the
 /// palm's width (two palm radii): the width of each one-pixel slab across the axis, from 0.6 palm
-/// radii (past the middle of the palm circle) on. Beyond `extent_px` the mask is empty, which
-/// counts as narrow. The answer is the slab's near edge, at most `max_radii` palm radii.
-double WristNarrowing(const cv::Mat& work, const PalmCenter& palm, cv::Point2d forearm, double extent_px,
-                      double fraction, double max_radii) {
+/// radii (past the middle of the palm circle) on. Beyond the mask's extent it is empty, which
+/// counts as narrow. The answer is the slab's near edge, at most `max_radii` palm radii. One pass
+/// over the mask also gives the extent.
+Narrowing WristNarrowing(const cv::Mat& work, const PalmCenter& palm, cv::Point2d forearm, double fraction,
+                         double max_radii) {
   const double max_t = max_radii * palm.radius_px;
-  const int slabs = static_cast<int>(std::ceil(std::min(extent_px, max_t))) + 2;
+  const int slabs = static_cast<int>(std::ceil(max_t)) + 2;
   std::vector<double> lo(static_cast<size_t>(slabs), 1e300), hi(static_cast<size_t>(slabs), -1e300);
   const cv::Point2d perp(-forearm.y, forearm.x);
+  double extent = 0;
   for (int r = 0; r < work.rows; ++r) {
     const uint8_t* w = work.ptr<uint8_t>(r);
     for (int c = 0; c < work.cols; ++c) {
       if (!w[c]) continue;
       const cv::Point2d q = cv::Point2d(c, r) - palm.px;
-      const long b = std::lround(Dot(q, forearm));
+      const double t = Dot(q, forearm);
+      extent = std::max(extent, t);
+      const long b = std::lround(t);
       if (b < 0 || b >= slabs) continue;
       const double s = Dot(q, perp);
       lo[static_cast<size_t>(b)] = std::min(lo[static_cast<size_t>(b)], s);
@@ -326,12 +347,21 @@ double WristNarrowing(const cv::Mat& work, const PalmCenter& palm, cv::Point2d f
     }
   }
   const double narrow = fraction * 2 * palm.radius_px;
-  for (int b = static_cast<int>(std::ceil(0.6 * palm.radius_px)); b < slabs; ++b) {
+  const int searched = std::min(slabs, static_cast<int>(std::ceil(std::min(extent, max_t))) + 2);
+  for (int b = static_cast<int>(std::ceil(0.6 * palm.radius_px)); b < searched; ++b) {
     const size_t i = static_cast<size_t>(b);
     const double width = hi[i] >= lo[i] ? hi[i] - lo[i] + 1 : 0;
-    if (width < narrow) return std::min(b - 0.5, max_t);
+    if (width < narrow) return {extent, std::min(b - 0.5, max_t)};
   }
-  return max_t;
+  return {extent, max_t};
+}
+
+/// The median (upper middle) of `values`, reordered; 0 when there are fewer than `min_count`.
+double MedianOf(std::vector<uint16_t>& values, size_t min_count) {
+  if (values.size() < std::max<size_t>(min_count, 1)) return 0;
+  auto mid = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
+  std::nth_element(values.begin(), mid, values.end());
+  return *mid;
 }
 
 /// Median of the valid depths (units) in a disc around `centre` (depth-image coordinates).
@@ -346,10 +376,7 @@ double MedianDepthAround(const cv::Mat& depth, cv::Point2d centre, double radius
       if (d[c] && (c - c0) * (c - c0) + (r - r0) * (r - r0) <= rad * rad) values.push_back(d[c]);
     }
   }
-  if (values.empty()) return 0;
-  auto mid = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
-  std::nth_element(values.begin(), mid, values.end());
-  return *mid;
+  return MedianOf(values, 1);
 }
 
 // Readings farther than this from the centre's median are not the palm (the body behind, a
@@ -375,10 +402,7 @@ double PalmRingDepth(const cv::Mat& depth, const cv::Mat& mask, cv::Point2d cent
       if (q >= r_in * r_in && q <= r_out * r_out) values.push_back(d[c]);
     }
   }
-  if (values.size() < 4) return 0;
-  auto mid = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
-  std::nth_element(values.begin(), mid, values.end());
-  return *mid;
+  return MedianOf(values, 4);
 }
 
 }  // namespace
@@ -593,17 +617,14 @@ std::optional<HandObservation> DescribeHand(const cv::Mat& mask, const cv::Rect&
 
   // Wrist cut: remove everything beyond the line at wrist_cut_palm_radii palm radii, or farther
   // out where the mask narrows to a wrist (WristNarrowing).
-  double extent = 0;  // how far the mask reaches on the forearm side
-  for (int r = 0; r < work.rows; ++r) {
-    const uint8_t* w = work.ptr<uint8_t>(r);
-    for (int c = 0; c < work.cols; ++c) {
-      if (w[c]) extent = std::max(extent, Dot(cv::Point2d(c, r) - dt.px, forearm));
-    }
-  }
   double cut_t = params.wrist_cut_palm_radii * dt.radius_px;
+  double extent = 0;  // how far the mask reaches on the forearm side
   if (params.wrist_narrowing_fraction > 0) {
-    cut_t = std::max(cut_t, WristNarrowing(work, dt, forearm, extent, params.wrist_narrowing_fraction,
-                                           params.wrist_cut_max_palm_radii));
+    const Narrowing n = WristNarrowing(work, dt, forearm, params.wrist_narrowing_fraction, params.wrist_cut_max_palm_radii);
+    extent = n.extent_px;
+    cut_t = std::max(cut_t, n.cut_t);
+  } else {
+    extent = MaskExtent(work, dt.px, forearm);
   }
   const cv::Point2d first_centre = dt.px;  // the frame of cut_t and wrist_t
   const double beyond = extent - cut_t;

@@ -434,13 +434,15 @@ void Score(const FrameGroundTruth& gt, const cv::Mat& gt_mask, const Segmentatio
     size_t g, p;
   };
   std::vector<Pair> pairs;
+  std::vector<int> pred_area;
+  for (const HandObservation& p : r.hands) pred_area.push_back(cv::countNonZero(p.Silhouette()));
   for (size_t gi = 0; gi < hands.size(); ++gi) {
     for (size_t pi = 0; pi < r.hands.size(); ++pi) {
       const HandObservation& p = r.hands[pi];
       const cv::Mat& pixels = p.Silhouette();  // the best estimate of the hand's pixels
       const int inter = cv::countNonZero((gt_mask(p.bbox_px) == hands[gi]->id) & pixels);
       if (inter == 0) continue;
-      const double iou = double(inter) / double(gt_area[gi] + cv::countNonZero(pixels) - inter);
+      const double iou = double(inter) / double(gt_area[gi] + pred_area[pi] - inter);
       pairs.push_back({iou, gi, pi});
     }
   }

@@ -594,23 +594,24 @@ class Segmentation {
     if (rough) *rough = reg;
     if (!h || !HandLike(*h)) return std::nullopt;
     h->person_id = cand.person_id;
-    if (silhouette) {
-      cv::Mat ruled = kept_only.clone();  // the region's kept pixels, then what the rim rule adds
-      internal::AddRimPixels(ruled, depth_(reg.roi));
-      h->silhouette = Silhouette(*h, reg.roi, kept_only, ruled);
-    }
+    if (silhouette) h->silhouette = Silhouette(*h, reg.roi, kept_only);
     return h;
   }
 
   // The hand's mask with its rim decided by the rim rule (internal::AddRimPixels): a depth hole of
   // the mask stays only where the rule takes it, so the every-hole rule's ring and the holes the
   // closing swept into the mask go; a flying pixel the rule takes in next to the mask joins.
-  // `kept` is the region's pixels with a reading and `ruled` the same grown by the rule, both in
-  // `roi`. (Putting back the hole pockets the silhouette encloses was measured and dropped: on the
-  // synthetic sets they are gaps between fingers more often than lost patches of the hand.)
-  cv::Mat Silhouette(const HandObservation& h, cv::Rect roi, const cv::Mat& kept, const cv::Mat& ruled) const {
+  // `kept` is the region's pixels with a reading, in `roi`. The rule runs over the hand's box grown
+  // by the one pixel its neighbourhoods reach. (Putting back the hole pockets the silhouette
+  // encloses was measured and dropped: on the synthetic sets they are gaps between fingers more
+  // often than lost patches of the hand.)
+  cv::Mat Silhouette(const HandObservation& h, cv::Rect roi, const cv::Mat& kept) const {
     const cv::Rect in_roi = h.bbox_px - roi.tl();
-    const cv::Mat k = kept(in_roi), t = ruled(in_roi), depth = depth_(h.bbox_px);
+    const cv::Rect grown = cv::Rect(in_roi.x - 1, in_roi.y - 1, in_roi.width + 2, in_roi.height + 2) &
+                           cv::Rect(0, 0, roi.width, roi.height);
+    cv::Mat ruled = kept(grown).clone();  // the region's kept pixels, then what the rim rule adds
+    internal::AddRimPixels(ruled, depth_(grown + roi.tl()));
+    const cv::Mat k = kept(in_roi), t = ruled(in_roi - grown.tl()), depth = depth_(h.bbox_px);
     cv::Mat touching;
     cv::dilate(h.mask, touching, cv::Mat(3, 3, CV_8UC1, cv::Scalar(1)));
     cv::Mat out = h.mask.clone();

@@ -182,13 +182,32 @@ std::vector<std::string> SegmentationParams::Validate() const {
 
 namespace internal {
 
-void AddDepthHoles(cv::Mat& mask, const cv::Mat& depth, int radius_px, int connectivity) {
-  RequireType(mask, CV_8UC1, "AddDepthHoles", "mask");
-  RequireType(depth, CV_16UC1, "AddDepthHoles", "depth");
+namespace {
+
+// A region mask and its depth image: 8-bit and 16-bit, the same size.
+void CheckMaskAndDepth(const cv::Mat& mask, const cv::Mat& depth, const char* what) {
+  RequireType(mask, CV_8UC1, what, "mask");
+  RequireType(depth, CV_16UC1, what, "depth");
   if (mask.size() != depth.size()) {
-    throw InvalidArgument("AddDepthHoles: mask is " + SizeString(mask.size()) + " but depth is " +
+    throw InvalidArgument(std::string(what) + ": mask is " + SizeString(mask.size()) + " but depth is " +
                           SizeString(depth.size()));
   }
+}
+
+// The farthest reading of a mask pixel in each 3x3 neighbourhood (0 where none): a reading behind
+// it is a flying pixel between the region and what lies behind.
+cv::Mat FarthestMaskReading(const cv::Mat& mask, const cv::Mat& depth) {
+  cv::Mat region_depth(depth.size(), CV_16UC1, cv::Scalar(0)), behind;
+  depth.copyTo(region_depth, mask);
+  cv::dilate(region_depth, behind, cv::Mat(3, 3, CV_8UC1, cv::Scalar(1)), {-1, -1}, 1, cv::BORDER_CONSTANT,
+             cv::Scalar(0));
+  return behind;
+}
+
+}  // namespace
+
+void AddDepthHoles(cv::Mat& mask, const cv::Mat& depth, int radius_px, int connectivity) {
+  CheckMaskAndDepth(mask, depth, "AddDepthHoles");
   if (connectivity != 4 && connectivity != 8) {
     throw InvalidArgument("AddDepthHoles: connectivity must be 4 or 8 (got " + std::to_string(connectivity) + ")");
   }
@@ -206,22 +225,14 @@ void AddDepthHoles(cv::Mat& mask, const cv::Mat& depth, int radius_px, int conne
 }
 
 void AddTightEdges(cv::Mat& mask, const cv::Mat& depth, int radius_px) {
-  RequireType(mask, CV_8UC1, "AddTightEdges", "mask");
-  RequireType(depth, CV_16UC1, "AddTightEdges", "depth");
-  if (mask.size() != depth.size()) {
-    throw InvalidArgument("AddTightEdges: mask is " + SizeString(mask.size()) + " but depth is " +
-                          SizeString(depth.size()));
-  }
+  CheckMaskAndDepth(mask, depth, "AddTightEdges");
   if (radius_px <= 0 || mask.empty()) return;
-  const cv::Mat square3(3, 3, CV_8UC1, cv::Scalar(1));
   cv::Mat within;
   cv::dilate(mask, within, cv::Mat(2 * radius_px + 1, 2 * radius_px + 1, CV_8UC1, cv::Scalar(1)));
   cv::Mat ones, count;  // mask pixels in each 3x3 neighbourhood (the pixel itself is never one)
   cv::threshold(mask, ones, 0, 1, cv::THRESH_BINARY);
   cv::boxFilter(ones, count, CV_16U, {3, 3}, {-1, -1}, false, cv::BORDER_CONSTANT);
-  cv::Mat region_depth(depth.size(), CV_16UC1, cv::Scalar(0)), behind;  // farthest mask reading around
-  depth.copyTo(region_depth, mask);
-  cv::dilate(region_depth, behind, square3, {-1, -1}, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+  const cv::Mat behind = FarthestMaskReading(mask, depth);
   for (int r = 0; r < mask.rows; ++r) {
     uint8_t* m = mask.ptr<uint8_t>(r);
     const uint8_t* w = within.ptr<uint8_t>(r);
@@ -235,22 +246,14 @@ void AddTightEdges(cv::Mat& mask, const cv::Mat& depth, int radius_px) {
 }
 
 void AddRimPixels(cv::Mat& mask, const cv::Mat& depth) {
-  RequireType(mask, CV_8UC1, "AddRimPixels", "mask");
-  RequireType(depth, CV_16UC1, "AddRimPixels", "depth");
-  if (mask.size() != depth.size()) {
-    throw InvalidArgument("AddRimPixels: mask is " + SizeString(mask.size()) + " but depth is " +
-                          SizeString(depth.size()));
-  }
+  CheckMaskAndDepth(mask, depth, "AddRimPixels");
   if (mask.empty()) return;
   const int rows = mask.rows, cols = mask.cols;
   // Padded 0/1 copy (so the neighbours of border pixels need no tests) and the farthest mask
   // reading of each 3x3 neighbourhood.
   cv::Mat in(rows + 2, cols + 2, CV_8UC1, cv::Scalar(0));
   cv::threshold(mask, in(cv::Rect(1, 1, cols, rows)), 0, 1, cv::THRESH_BINARY);
-  cv::Mat region_depth(depth.size(), CV_16UC1, cv::Scalar(0)), behind;
-  depth.copyTo(region_depth, mask);
-  cv::dilate(region_depth, behind, cv::Mat(3, 3, CV_8UC1, cv::Scalar(1)), {-1, -1}, 1, cv::BORDER_CONSTANT,
-             cv::Scalar(0));
+  const cv::Mat behind = FarthestMaskReading(mask, depth);
   for (int r = 0; r < rows; ++r) {
     const uint8_t* up = in.ptr<uint8_t>(r) + 1;  // padded rows r, r + 1, r + 2 = image rows r - 1, r, r + 1
     const uint8_t* mid = in.ptr<uint8_t>(r + 1) + 1;
