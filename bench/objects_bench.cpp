@@ -1,6 +1,7 @@
 // Objects held in the hand (issue 9), one core: the object region next to one hand
-// (SegmentHeldObject), its features (HOG of three channels + metric size), the linear SVM's
-// prediction, and all three together -- the issue's budget is 1 ms per hand. Input: synthetic
+// (SegmentHeldObject), its features (HOG of four channels, the colour frame's among them, + metric
+// size and shape), the linear SVM's prediction, and all three together -- the issue's budget is
+// 1 ms per hand. Input: synthetic
 // held-object frames (Kinect v2, noise on) at about 1.2, 2 and 2.8 m; the hands come from the
 // default HandSegmenter.
 
@@ -9,6 +10,7 @@
 #include <benchmark/benchmark.h>
 
 #include "rgbdhand/objects.h"
+#include "rgbdhand/pointing.h"
 #include "rgbdhand/segmentation.h"
 #include "rgbdhand/synth.h"
 
@@ -53,9 +55,12 @@ const HeldFrame& Frame(int index) {
   return frames[index];
 }
 
+// With the colour frame, as the pipeline passes it (the colour-context channel reads it).
 ObjectContext Ctx(const HeldFrame& f) {
+  const PointingColor color = PointingColorOf(f.frame);
   return {.depth = f.frame.depth, .depth_unit_m = f.frame.depth_unit_m, .intrinsics = f.frame.calibration.depth,
-          .skin_at_depth = {}, .color_at_depth = {}};
+          .skin_at_depth = {}, .color_at_depth = {}, .color = color.image, .color_intrinsics = color.intrinsics,
+          .depth_to_color = color.depth_to_color};
 }
 
 /// A model of the default feature length trained on random clusters (the weights' values do not

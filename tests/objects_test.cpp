@@ -39,6 +39,7 @@ struct TestScene {
   cv::Mat table_mask;
   HandObservation hand;
   cv::Point3d object_center_m{0, 0, 0};
+  Scene scene;  // what was rendered (primitive 0 the wall, 1 the fist)
 };
 
 struct SceneOptions {
@@ -105,6 +106,7 @@ TestScene MakeScene(const SceneOptions& o) {
   h.wrist_a_px = a;
   h.wrist_b_px = b;
   h.wrist_found = o.forearm;
+  t.scene = s;
   return t;
 }
 
@@ -247,6 +249,85 @@ std::vector<float> ShapePart(const TestScene& t, const cv::Mat& mask) {
   if (!d) return {};
   const std::vector<float> f = ObjectFeatures(Ctx(t), *d, ObjectFeatureParams{});
   return {f.end() - 7, f.end()};
+}
+
+// The colour camera of the colour-context tests: the depth camera at twice the resolution, 5 cm
+// to its side (a Kinect-like baseline), or the depth camera itself.
+struct ColorCamera {
+  CameraIntrinsics k;
+  Extrinsics e;
+};
+
+ColorCamera SameAsDepth(const CameraIntrinsics& k) { return {k, Extrinsics{}}; }
+
+ColorCamera FinerAndBeside(const CameraIntrinsics& k) {
+  ColorCamera c{k, Extrinsics{}};
+  c.k.fx *= 2, c.k.fy *= 2, c.k.cx = 2 * k.cx + 0.5, c.k.cy = 2 * k.cy + 0.5;
+  c.k.width *= 2, c.k.height *= 2;
+  c.e.translation_m = {0.05, 0, 0};
+  return c;
+}
+
+// The scene's colour view: a light wall, a skin-coloured fist, a dark object; `handle` adds a dark
+// bar right of the object to the colour view only (a part the depth sensor does not see).
+cv::Mat ColorView(const TestScene& t, const ColorCamera& cam, bool handle) {
+  Scene s = t.scene;
+  s.primitives[0].albedo_bgr = {0.8f, 0.8f, 0.8f};
+  s.primitives[1].albedo_bgr = {0.45f, 0.55f, 0.8f};
+  for (size_t i = 2; i < s.primitives.size(); ++i) s.primitives[i].albedo_bgr = {0.2f, 0.2f, 0.25f};
+  if (handle) {
+    const cv::Vec3d c(t.object_center_m.x + 0.035 + 0.015, t.object_center_m.y, t.object_center_m.z);
+    s.primitives.push_back(Primitive::Box(c, cv::Matx33d::eye(), {0.015, 0.035, 0.006}).WithAlbedo({0.1f, 0.1f, 0.1f}));
+  }
+  const Scene seen = TransformScene(s, cam.e);
+  return ShadeColor(seen, RasterizeScene(seen, cam.k), cam.k);
+}
+
+TEST(Objects, ColorChannelSeesPartsWithoutDepthAndIsRegisteredThroughTheCalibration) {
+  const TestScene t = MakeScene({.forearm = false, .depth_m = 1.2});
+  const ObjectFeatureParams fp;
+  ASSERT_TRUE(fp.color_channel) << "on by default";
+  const size_t hog = static_cast<size_t>((fp.Length() - fp.ScalarCount()) / 4);  // mask, depth, normal, colour
+  const size_t color_begin = 3 * hog, color_end = 4 * hog;
+  auto features = [&](const cv::Mat& color, const ColorCamera& cam) {
+    ObjectContext ctx = Ctx(t);
+    ctx.color = color;
+    ctx.color_intrinsics = cam.k;
+    ctx.depth_to_color = cam.e;
+    auto d = ObjectFromMask(ctx, t.object_mask, 1);
+    EXPECT_TRUE(d.has_value());
+    d->hand_px = t.hand.palm_center_px;
+    return ObjectFeatures(ctx, *d, fp);
+  };
+  auto dist = [&](const std::vector<float>& a, const std::vector<float>& b) {
+    double s = 0;
+    for (size_t i = color_begin; i < color_end; ++i) s += (a[i] - b[i]) * (a[i] - b[i]);
+    return std::sqrt(s);
+  };
+  const ColorCamera same = SameAsDepth(t.k), finer = FinerAndBeside(t.k);
+  const std::vector<float> none = features(cv::Mat(), same);
+  const std::vector<float> a = features(ColorView(t, same, false), same);
+  const std::vector<float> b = features(ColorView(t, finer, false), finer);
+  const std::vector<float> handle = features(ColorView(t, finer, true), finer);
+  ASSERT_EQ(a.size(), static_cast<size_t>(fp.Length()));
+  for (size_t i = color_begin; i < color_end; ++i) ASSERT_EQ(none[i], 0.f) << "no colour: a blank channel";
+  for (size_t i = 0; i < a.size(); ++i) {
+    if (i >= color_begin && i < color_end) continue;
+    ASSERT_EQ(a[i], none[i]) << "the depth channels do not see the colour (value " << i << ")";
+    ASSERT_EQ(handle[i], none[i]) << "nor the colour-only handle (value " << i << ")";
+  }
+  const double registered = dist(a, b), with_handle = dist(b, handle);
+  EXPECT_GT(dist(a, none), 1.0) << "the object's outline shows in colour";
+  EXPECT_GT(with_handle, 0.5) << "the handle, which has no depth, shows in the colour channel";
+  EXPECT_LT(registered, 0.5 * with_handle)
+      << "a colour camera of twice the resolution 5 cm beside the depth camera gives nearly the same window ("
+      << registered << " vs the handle's " << with_handle << ")";
+
+  // A crop wholly outside the colour image: blank too, no error.
+  ColorCamera away = same;
+  away.e.translation_m = {5.0, 0, 0};
+  const std::vector<float> outside = features(ColorView(t, same, false), away);
+  for (size_t i = color_begin; i < color_end; ++i) ASSERT_EQ(outside[i], 0.f);
 }
 
 TEST(Objects, ShapeFeaturesSeeHolesConcavitiesAndCurvature) {
@@ -423,11 +504,13 @@ TEST(Objects, SaveLoadRoundTripGivesIdenticalPredictions) {
 }
 
 TEST(Objects, ModelFilesWithoutTheNewerFieldsLoadWithThemOff) {
-  // Models written before the shape values, the mirrored crop and the attach step existed.
+  // Models written before the shape values, the mirrored crop, the attach step and the colour channel
+  // existed.
   const test::TempDir dir("rgbdhand-objects");
   ObjectFeatureParams fp{.window_px = 16, .cell_px = 8, .bins = 4};
   fp.shape = false;
   fp.mirror = false;
+  fp.color_channel = false;
   ObjectSegmentParams sp;
   sp.attach_gap_px = 0;
   std::vector<std::vector<float>> x;
@@ -439,15 +522,16 @@ TEST(Objects, ModelFilesWithoutTheNewerFieldsLoadWithThemOff) {
   int dropped = 0;
   while (std::getline(in, line)) {
     const bool newer = line.find("shape:") != std::string::npos || line.find("mirror:") != std::string::npos ||
-                       line.find("attach_") != std::string::npos;
+                       line.find("attach_") != std::string::npos || line.find("color_c") != std::string::npos;
     dropped += newer;
     if (!newer) old_text += line + "\n";
   }
-  ASSERT_EQ(dropped, 5);
+  ASSERT_EQ(dropped, 7);
   std::ofstream(dir / "old.yml") << old_text;
   const ObjectModel m = LoadObjectModel(dir / "old.yml");
   EXPECT_FALSE(m.features.shape);
   EXPECT_FALSE(m.features.mirror);
+  EXPECT_FALSE(m.features.color_channel);
   EXPECT_EQ(m.segment.attach_gap_px, 0);
   EXPECT_EQ(m.features.Length(), fp.Length());
 }

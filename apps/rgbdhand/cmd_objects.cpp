@@ -188,6 +188,8 @@ struct TrainOptions {
   double scalar_weight = ObjectTrainParams{}.scalar_weight;
   double min_overlap = 0.5;
   bool edges = false;
+  bool color = true;
+  double color_context = ObjectFeatureParams{}.color_context;
   std::string dump;  // folder for pictures of each frame's detections (debugging)
 };
 
@@ -238,9 +240,11 @@ Samples SyntheticSamples(const TrainOptions& o, const ObjectFeatureParams& fp, c
         continue;
       }
       matched = true;
+      const PointingColor color = fp.color_channel ? PointingColorOf(f.frame) : PointingColor{};
       const ObjectContext ctx{.depth = f.frame.depth, .depth_unit_m = f.frame.depth_unit_m,
                               .intrinsics = f.frame.calibration.depth, .skin_at_depth = {},
-                              .color_at_depth = r.registered_color};
+                              .color_at_depth = r.registered_color, .color = color.image,
+                              .color_intrinsics = color.intrinsics, .depth_to_color = color.depth_to_color};
       s.x.push_back(ObjectFeatures(ctx, obj.object, fp));
       s.y.push_back(ToString(f.truth.objects[static_cast<size_t>(gi)].category));
     }
@@ -283,16 +287,19 @@ Samples ManifestSamples(const TrainOptions& o, const ObjectFeatureParams& fp, co
     }
     if (calib.depth.size() != depth.size())
       throw IoError(where + ": the calibration's depth size does not match " + row.depth.string());
-    cv::Mat color;
+    cv::Mat color, color_frame;
     if (!row.color.empty()) {
       color = ReadColorImage(row.color);
-      if (color.size() != depth.size()) color = cv::Mat();  // colour edges need colour at depth size
+      // The colour-context channel maps through the calibration; colour edges need it at depth size.
+      if (fp.color_channel && color.size() == calib.color.size()) color_frame = color;
+      if (color.size() != depth.size()) color = cv::Mat();
     }
     if (fp.edge_channel && color.empty())
       throw IoError(where + ": --edges needs a colour image of the depth image's size");
     cv::Mat mask8 = mask != 0;
     const ObjectContext ctx{.depth = depth, .depth_unit_m = row.depth_unit_m, .intrinsics = calib.depth,
-                            .skin_at_depth = {}, .color_at_depth = color};
+                            .skin_at_depth = {}, .color_at_depth = color, .color = color_frame,
+                            .color_intrinsics = calib.color, .depth_to_color = calib.depth_to_color};
     const std::optional<DetectedObject> obj = ObjectFromMask(ctx, mask8, 0, sp);
     if (!obj) {
       ++skipped;
@@ -312,6 +319,8 @@ void RunTrain(const TrainOptions& o, const GlobalOptions& g) {
     throw UsageError("train objects: give either --manifest FILE.csv or --frames N");
   ObjectFeatureParams fp;
   fp.edge_channel = o.edges;
+  fp.color_channel = o.color;
+  fp.color_context = o.color_context;
   // A manifest's masks come without their hand, so its crops cannot be mirrored to put the hand on
   // the left; the model must then never mirror, or the pipeline's crops (which have a hand) would
   // differ from the training ones.
@@ -531,6 +540,13 @@ void AddObjectCommands(CLI::App& app, const GlobalOptions& g) {
                     "Synthetic: a detection is labelled by the held object covering this fraction of it")
         ->capture_default_str();
     cmd->add_flag("--edges", o->edges, "Add the Canny-edge channel of the colour");
+    cmd->add_flag("--color,!--no-color", o->color,
+                  "HOG of the colour frame's grey level around the object, through the calibration (on by "
+                  "default; sees parts without depth, such as a mug's handle; frames without colour get a blank "
+                  "channel)");
+    cmd->add_option("--color-context", o->color_context, "The colour crop's side over the object crop's")
+        ->check(CLI::Range(1.0, 3.0))
+        ->capture_default_str();
     cmd->add_option("--dump", o->dump, "Synthetic: write a picture of each frame's detections into this folder");
     cmd->callback([o, &g] { RunTrain(*o, g); });
   }

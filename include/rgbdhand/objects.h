@@ -35,6 +35,14 @@ struct ObjectContext {
   /// Optional CV_8UC3 BGR colour sampled at depth size (ColorAtDepth); empty = none. Used only by
   /// features that ask for colour edges.
   cv::Mat color_at_depth;
+  /// Optional colour frame: CV_8UC3 BGR at color_intrinsics' size (RgbdFrame::color), with the
+  /// calibration that relates it to the depth camera; empty = none. Used by the colour-context
+  /// channel (ObjectFeatureParams::color_channel), which looks beyond the depth region: a mug's
+  /// handle turned away from the camera has no valid depth (the sensor's edge holes) but shows in
+  /// colour.
+  cv::Mat color;
+  CameraIntrinsics color_intrinsics{};
+  Extrinsics depth_to_color{};
 };
 
 /// The object's region next to a hand.
@@ -96,6 +104,12 @@ struct ObjectFeatureParams {
   bool depth_channel = true;  ///< HOG of the relative depth inside the mask (surface shape).
   bool normal_channel = true; ///< HOG of the surface-normal z component from depth.
   bool edge_channel = false;  ///< HOG of Canny edges of the colour (needs color_at_depth).
+  /// HOG of the colour frame's grey level around the region: the same crop (centre, rotation,
+  /// mirror) mapped into the colour image through the calibration at the region's depth, widened by
+  /// color_context so that parts without depth (a handle) are inside it. Without ctx.color the
+  /// channel is blank (zeros), so a depth-only frame still gets a prediction from the other cues.
+  bool color_channel = true;
+  double color_context = 1.25;  ///< The colour crop's side over the region crop's; [1, 3].
   bool metric = true;         ///< Width, height, depth extent, area in metres (scale cues).
   bool mirror = true;         ///< Mirror the crop so that the holding hand is on its left.
   bool shape = true;          ///< Silhouette and surface shape: solidity, holes, the deepest
@@ -155,6 +169,8 @@ void ForEachField(P& p, F&& f) {
   f("depth_channel", p.depth_channel);
   f("normal_channel", p.normal_channel);
   f("edge_channel", p.edge_channel);
+  f("color_channel", p.color_channel);
+  f("color_context", p.color_context);
   f("metric", p.metric);
   f("shape", p.shape);
   f("mirror", p.mirror);

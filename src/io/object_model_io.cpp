@@ -123,6 +123,7 @@ ObjectModel LoadObjectModel(const std::filesystem::path& path) {
     ObjectFeatureParams features;
     features.shape = false;
     features.mirror = false;
+    features.color_channel = false;
     ObjectSegmentParams segment;
     segment.attach_gap_px = 0;
     m.features = ReadParams(fs["features"], features);

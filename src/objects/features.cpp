@@ -47,7 +47,69 @@ int HogLength(const ObjectFeatureParams& p) {
 }
 
 int ChannelCount(const ObjectFeatureParams& p) {
-  return int(p.mask_channel) + int(p.depth_channel) + int(p.normal_channel) + int(p.edge_channel);
+  return int(p.mask_channel) + int(p.depth_channel) + int(p.normal_channel) + int(p.edge_channel) +
+         int(p.color_channel);
+}
+
+/// The colour-context window: the region crop `m` (bbox-local depth pixels to window pixels)
+/// widened by `context` about the window's centre, sampled from the colour frame. The window's
+/// corners are taken back to depth pixels, back-projected at the region's depth `z_m` and projected
+/// into the colour camera; the affine map through three of them is exact for a fronto-parallel
+/// patch and within a fraction of a pixel for a held object's depth extent. The colour ROI is
+/// reduced first (area averaging) when it is finer than the window, so the window does not alias.
+/// Returns false (window untouched) when the crop falls outside the colour image.
+bool ColorContextWindow(const ObjectContext& ctx, const cv::Mat& m, cv::Point box_tl, double z_m, double context,
+                        int window_px, cv::Mat& out) {
+  const double c = 0.5 * (window_px - 1);
+  cv::Mat widen = (cv::Mat_<double>(3, 3) << 1 / context, 0, c * (1 - 1 / context), 0, 1 / context,
+                   c * (1 - 1 / context), 0, 0, 1);
+  cv::Mat m3 = cv::Mat::eye(3, 3, CV_64F);
+  m.copyTo(m3.rowRange(0, 2));
+  const cv::Mat widened = widen * m3;
+  cv::Mat from_window;
+  const cv::Mat to_window = widened.rowRange(0, 2);
+  cv::invertAffineTransform(to_window, from_window);
+  const double last = window_px - 1;
+  const cv::Point2d corners[4] = {{0, 0}, {last, 0}, {0, last}, {last, last}};
+  cv::Point2f win_pts[3], col_pts[3];
+  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+  for (int i = 0; i < 4; ++i) {
+    const cv::Point2d w = corners[i];
+    const double u = from_window.at<double>(0, 0) * w.x + from_window.at<double>(0, 1) * w.y +
+                     from_window.at<double>(0, 2) + box_tl.x;
+    const double v = from_window.at<double>(1, 0) * w.x + from_window.at<double>(1, 1) * w.y +
+                     from_window.at<double>(1, 2) + box_tl.y;
+    const cv::Point3d q = Transform(ctx.depth_to_color, BackProject(ctx.intrinsics, u, v, z_m));
+    if (!(q.z > 0)) return false;
+    const cv::Point2d px = Project(ctx.color_intrinsics, q);
+    if (i < 3) win_pts[i] = cv::Point2f(w), col_pts[i] = cv::Point2f(px);
+    x0 = std::min(x0, px.x), y0 = std::min(y0, px.y), x1 = std::max(x1, px.x), y1 = std::max(y1, px.y);
+  }
+  const cv::Rect roi = cv::Rect(cv::Point(int(std::floor(x0)) - 2, int(std::floor(y0)) - 2),
+                                cv::Point(int(std::ceil(x1)) + 3, int(std::ceil(y1)) + 3)) &
+                       cv::Rect(0, 0, ctx.color.cols, ctx.color.rows);
+  if (roi.width < 2 || roi.height < 2) return false;
+  cv::Mat a = cv::getAffineTransform(win_pts, col_pts);  // window -> colour pixels
+  a.at<double>(0, 2) -= roi.x;
+  a.at<double>(1, 2) -= roi.y;
+  thread_local cv::Mat gray, reduced;
+  cv::cvtColor(ctx.color(roi), gray, cv::COLOR_BGR2GRAY);
+  const cv::Mat* src = &gray;
+  const double step = std::sqrt(std::abs(cv::determinant(a.colRange(0, 2))));  // colour px per window px
+  if (step > 1.25) {
+    const cv::Size small(std::max(2, int(std::lround(roi.width / step))), std::max(2, int(std::lround(roi.height / step))));
+    cv::resize(gray, reduced, small, 0, 0, cv::INTER_AREA);
+    const double sx = double(small.width) / roi.width, sy = double(small.height) / roi.height;
+    a.row(0) *= sx;
+    a.row(1) *= sy;
+    // Pixel centres: x_small = (x + 0.5) sx - 0.5.
+    a.at<double>(0, 2) += 0.5 * sx - 0.5;
+    a.at<double>(1, 2) += 0.5 * sy - 0.5;
+    src = &reduced;
+  }
+  cv::warpAffine(*src, out, a, cv::Size(window_px, window_px), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
+                 cv::BORDER_REPLICATE);
+  return true;
 }
 
 /// Silhouette and surface shape (kShapeFeatures values): solidity, the holes' share of the outline
@@ -167,6 +229,7 @@ std::vector<std::string> ObjectFeatureParams::Validate() const {
   if (ChannelCount(*this) == 0 && !metric && !shape) e.push_back("at least one channel or metric must be on");
   if (!(min_elongation >= 1) || !std::isfinite(min_elongation)) fail("min_elongation must be >= 1", min_elongation);
   if (!(depth_range_m > 0) || !std::isfinite(depth_range_m)) fail("depth_range_m must be > 0", depth_range_m);
+  if (!(color_context >= 1 && color_context <= 3)) fail("color_context must be in [1, 3]", color_context);
   return e;
 }
 
@@ -326,6 +389,14 @@ std::vector<float> ObjectFeatures(const ObjectContext& ctx, const DetectedObject
     cv::warpAffine(*ch, warped, M, win, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0));
     hog.compute(warped, desc);
     out.insert(out.end(), desc.begin(), desc.end());
+  }
+  if (p.color_channel) {
+    if (!ctx.color.empty() && ColorContextWindow(ctx, M, box.tl(), zm, p.color_context, p.window_px, warped)) {
+      hog.compute(warped, desc);
+      out.insert(out.end(), desc.begin(), desc.end());
+    } else {
+      out.insert(out.end(), static_cast<size_t>(HogLength(p)), 0.f);  // no colour: a blank channel
+    }
   }
   if (p.metric) {
     const double wm = std::isfinite(object.extent_m[0]) ? object.extent_m[0] : 0;

@@ -198,6 +198,11 @@ void CheckObjectContext(const ObjectContext& ctx, const char* function) {
     RequireType(ctx.color_at_depth, CV_8UC3, function, "ctx.color_at_depth");
     RequireSize(ctx.color_at_depth, ctx.depth.size(), function, "ctx.color_at_depth", "ctx.depth");
   }
+  if (!ctx.color.empty()) {
+    RequireType(ctx.color, CV_8UC3, function, "ctx.color");
+    RequireSize(ctx.color, ctx.color_intrinsics.size(), function, "ctx.color", "ctx.color_intrinsics");
+    ThrowIfInvalid(ctx.color_intrinsics.Validate("ctx.color_intrinsics"), function);
+  }
 }
 
 bool MeasureObject(const ObjectContext& ctx, const cv::Mat& mask_roi, cv::Point offset,
