@@ -323,6 +323,14 @@ TEST(Objects, ColorChannelSeesPartsWithoutDepthAndIsRegisteredThroughTheCalibrat
       << "a colour camera of twice the resolution 5 cm beside the depth camera gives nearly the same window ("
       << registered << " vs the handle's " << with_handle << ")";
 
+  // A finer colour window of its own: 56 px of 8 px cells, 6 x 6 blocks of 4 x 9 values; the
+  // depth channels keep theirs. A window that is not a multiple of the cell is refused.
+  ObjectFeatureParams finer_window = fp;
+  finer_window.color_window_px = 56;
+  EXPECT_EQ(finer_window.Length(), static_cast<int>(3 * hog) + 6 * 6 * 36 + fp.ScalarCount());
+  finer_window.color_window_px = 50;
+  EXPECT_FALSE(finer_window.Validate().empty());
+
   // A crop wholly outside the colour image: blank too, no error.
   ColorCamera away = same;
   away.e.translation_m = {5.0, 0, 0};

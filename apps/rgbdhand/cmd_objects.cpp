@@ -190,6 +190,7 @@ struct TrainOptions {
   bool edges = false;
   bool color = true;
   double color_context = ObjectFeatureParams{}.color_context;
+  int color_window = ObjectFeatureParams{}.color_window_px;
   std::string dump;  // folder for pictures of each frame's detections (debugging)
 };
 
@@ -321,6 +322,7 @@ void RunTrain(const TrainOptions& o, const GlobalOptions& g) {
   fp.edge_channel = o.edges;
   fp.color_channel = o.color;
   fp.color_context = o.color_context;
+  fp.color_window_px = o.color_window;
   // A manifest's masks come without their hand, so its crops cannot be mirrored to put the hand on
   // the left; the model must then never mirror, or the pipeline's crops (which have a hand) would
   // differ from the training ones.
@@ -546,6 +548,9 @@ void AddObjectCommands(CLI::App& app, const GlobalOptions& g) {
                   "channel)");
     cmd->add_option("--color-context", o->color_context, "The colour crop's side over the object crop's")
         ->check(CLI::Range(1.0, 3.0))
+        ->capture_default_str();
+    cmd->add_option("--color-window", o->color_window,
+                    "The colour crop's window, px (a multiple of 8 in [16, 256]; 0 = the depth channels' 40)")
         ->capture_default_str();
     cmd->add_option("--dump", o->dump, "Synthetic: write a picture of each frame's detections into this folder");
     cmd->callback([o, &g] { RunTrain(*o, g); });

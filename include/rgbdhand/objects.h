@@ -110,6 +110,7 @@ struct ObjectFeatureParams {
   /// channel is blank (zeros), so a depth-only frame still gets a prediction from the other cues.
   bool color_channel = true;
   double color_context = 1.25;  ///< The colour crop's side over the region crop's; [1, 3].
+  int color_window_px = 0;  ///< The colour crop's window; 0 = window_px; else like window_px.
   bool metric = true;         ///< Width, height, depth extent, area in metres (scale cues).
   bool mirror = true;         ///< Mirror the crop so that the holding hand is on its left.
   bool shape = true;          ///< Silhouette and surface shape: solidity, holes, the deepest
@@ -171,6 +172,7 @@ void ForEachField(P& p, F&& f) {
   f("edge_channel", p.edge_channel);
   f("color_channel", p.color_channel);
   f("color_context", p.color_context);
+  f("color_window_px", p.color_window_px);
   f("metric", p.metric);
   f("shape", p.shape);
   f("mirror", p.mirror);

@@ -24,31 +24,43 @@ namespace {
 constexpr int kMetricFeatures = 6;
 constexpr int kShapeFeatures = 7;
 
-/// One HOG descriptor per thread and parameter set, built once (construction allocates tables).
-cv::HOGDescriptor& Hog(const ObjectFeatureParams& p) {
-  struct Cache {
+/// One HOG descriptor per thread and window / cell / bins, built once (construction allocates
+/// tables); two are kept, for the depth channels' window and the colour channel's.
+cv::HOGDescriptor& Hog(int window, int cell, int bins) {
+  struct Entry {
     int window = 0, cell = 0, bins = 0;
     std::optional<cv::HOGDescriptor> hog;
   };
-  thread_local Cache cache;
-  if (!cache.hog || cache.window != p.window_px || cache.cell != p.cell_px || cache.bins != p.bins) {
-    cache.hog.emplace(cv::Size(p.window_px, p.window_px), cv::Size(2 * p.cell_px, 2 * p.cell_px),
-                      cv::Size(p.cell_px, p.cell_px), cv::Size(p.cell_px, p.cell_px), p.bins);
-    cache.window = p.window_px;
-    cache.cell = p.cell_px;
-    cache.bins = p.bins;
+  thread_local Entry cache[2];
+  thread_local int next = 0;
+  for (Entry& e : cache) {
+    if (e.hog && e.window == window && e.cell == cell && e.bins == bins) return *e.hog;
   }
-  return *cache.hog;
+  Entry& e = cache[next];
+  next = 1 - next;
+  e.hog.emplace(cv::Size(window, window), cv::Size(2 * cell, 2 * cell), cv::Size(cell, cell), cv::Size(cell, cell),
+                bins);
+  e.window = window;
+  e.cell = cell;
+  e.bins = bins;
+  return *e.hog;
 }
 
-int HogLength(const ObjectFeatureParams& p) {
-  const int blocks = p.window_px / p.cell_px - 1;
-  return blocks * blocks * 4 * p.bins;
+int HogLength(int window, int cell, int bins) {
+  const int blocks = window / cell - 1;
+  return blocks * blocks * 4 * bins;
+}
+
+int HogLength(const ObjectFeatureParams& p) { return HogLength(p.window_px, p.cell_px, p.bins); }
+
+int ColorWindow(const ObjectFeatureParams& p) { return p.color_window_px > 0 ? p.color_window_px : p.window_px; }
+
+int ColorHogLength(const ObjectFeatureParams& p) {
+  return p.color_channel ? HogLength(ColorWindow(p), p.cell_px, p.bins) : 0;
 }
 
 int ChannelCount(const ObjectFeatureParams& p) {
-  return int(p.mask_channel) + int(p.depth_channel) + int(p.normal_channel) + int(p.edge_channel) +
-         int(p.color_channel);
+  return int(p.mask_channel) + int(p.depth_channel) + int(p.normal_channel) + int(p.edge_channel);
 }
 
 /// The colour-context window: the region crop `m` (bbox-local depth pixels to window pixels)
@@ -226,10 +238,14 @@ std::vector<std::string> ObjectFeatureParams::Validate() const {
   else if (cell_px >= 2 && (window_px % cell_px != 0 || window_px / cell_px < 2))
     fail("window_px must be a multiple of cell_px of at least 2 cells", window_px);
   if (!(bins >= 2 && bins <= 36)) fail("bins must be in [2, 36]", bins);
-  if (ChannelCount(*this) == 0 && !metric && !shape) e.push_back("at least one channel or metric must be on");
+  if (ChannelCount(*this) == 0 && !color_channel && !metric && !shape)
+    e.push_back("at least one channel or metric must be on");
   if (!(min_elongation >= 1) || !std::isfinite(min_elongation)) fail("min_elongation must be >= 1", min_elongation);
   if (!(depth_range_m > 0) || !std::isfinite(depth_range_m)) fail("depth_range_m must be > 0", depth_range_m);
   if (!(color_context >= 1 && color_context <= 3)) fail("color_context must be in [1, 3]", color_context);
+  if (color_window_px != 0 && !(color_window_px >= 16 && color_window_px <= 256 && cell_px >= 2 &&
+                                color_window_px % cell_px == 0))
+    fail("color_window_px must be 0 (the window) or a multiple of cell_px in [16, 256]", color_window_px);
   return e;
 }
 
@@ -239,7 +255,7 @@ int ObjectFeatureParams::ScalarCount() const {
 
 int ObjectFeatureParams::Length() const {
   if (!Validate().empty()) return 0;
-  return ChannelCount(*this) * HogLength(*this) + ScalarCount();
+  return ChannelCount(*this) * HogLength(*this) + ColorHogLength(*this) + ScalarCount();
 }
 
 std::vector<float> ObjectFeatures(const ObjectContext& ctx, const DetectedObject& object,
@@ -381,7 +397,7 @@ std::vector<float> ObjectFeatures(const ObjectContext& ctx, const DetectedObject
 
   std::vector<float> out;
   out.reserve(static_cast<size_t>(p.Length()));
-  cv::HOGDescriptor& hog = Hog(p);
+  cv::HOGDescriptor& hog = Hog(p.window_px, p.cell_px, p.bins);
   thread_local std::vector<float> desc;
   thread_local cv::Mat warped;
   for (const cv::Mat* ch : {&mask_ch, &depth_ch, &normal_ch, &edge_ch}) {
@@ -391,11 +407,16 @@ std::vector<float> ObjectFeatures(const ObjectContext& ctx, const DetectedObject
     out.insert(out.end(), desc.begin(), desc.end());
   }
   if (p.color_channel) {
-    if (!ctx.color.empty() && ColorContextWindow(ctx, M, box.tl(), zm, p.color_context, p.window_px, warped)) {
-      hog.compute(warped, desc);
+    // The colour window may be finer than the depth channels' (color_window_px): the same crop,
+    // its transform scaled to the larger window.
+    const int cw = ColorWindow(p);
+    cv::Mat to_color_window = M * (double(cw - 1) / double(p.window_px - 1));
+    if (!ctx.color.empty() &&
+        ColorContextWindow(ctx, to_color_window, box.tl(), zm, p.color_context, cw, warped)) {
+      Hog(cw, p.cell_px, p.bins).compute(warped, desc);
       out.insert(out.end(), desc.begin(), desc.end());
     } else {
-      out.insert(out.end(), static_cast<size_t>(HogLength(p)), 0.f);  // no colour: a blank channel
+      out.insert(out.end(), static_cast<size_t>(ColorHogLength(p)), 0.f);  // no colour: a blank channel
     }
   }
   if (p.metric) {
