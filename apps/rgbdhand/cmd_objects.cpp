@@ -524,7 +524,7 @@ void AddObjectCommands(CLI::App& app, const GlobalOptions& g) {
     auto o = std::make_shared<TrainOptions>();
     CLI::App* cmd = TrainCommand(app)->add_subcommand(
         "objects",
-        "Train the held-object classifier (HOG of mask, relative depth and normals + metric size and shape, linear SVM) "
+        "Train the held-object classifier (HOG of mask, relative depth, normals and the colour around the object + metric size and shape, linear SVM) "
         "from synthetic held-object frames it renders (--frames N --seed S) or from a manifest of real samples "
         "(--manifest FILE.csv: depth,mask,label[,color][,depth_unit_m]). docs/objects.md.");
     AddSourceOptions(*cmd, o->source, 1);
