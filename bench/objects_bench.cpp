@@ -57,10 +57,8 @@ const HeldFrame& Frame(int index) {
 
 // With the colour frame, as the pipeline passes it (the colour-context channel reads it).
 ObjectContext Ctx(const HeldFrame& f) {
-  const PointingColor color = PointingColorOf(f.frame);
   return {.depth = f.frame.depth, .depth_unit_m = f.frame.depth_unit_m, .intrinsics = f.frame.calibration.depth,
-          .skin_at_depth = {}, .color_at_depth = {}, .color = color.image, .color_intrinsics = color.intrinsics,
-          .depth_to_color = color.depth_to_color};
+          .skin_at_depth = {}, .color_at_depth = {}, .color = PointingColorOf(f.frame)};
 }
 
 /// A model of the default feature length trained on random clusters (the weights' values do not

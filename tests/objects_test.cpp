@@ -251,26 +251,21 @@ std::vector<float> ShapePart(const TestScene& t, const cv::Mat& mask) {
   return {f.end() - 7, f.end()};
 }
 
-// The colour camera of the colour-context tests: the depth camera at twice the resolution, 5 cm
-// to its side (a Kinect-like baseline), or the depth camera itself.
-struct ColorCamera {
-  CameraIntrinsics k;
-  Extrinsics e;
-};
+// The colour cameras of the colour-context tests (no image yet): the depth camera itself, or the
+// depth camera at twice the resolution, 5 cm to its side (a Kinect-like baseline).
+ColorView SameAsDepth(const CameraIntrinsics& k) { return {cv::Mat(), k, Extrinsics{}}; }
 
-ColorCamera SameAsDepth(const CameraIntrinsics& k) { return {k, Extrinsics{}}; }
-
-ColorCamera FinerAndBeside(const CameraIntrinsics& k) {
-  ColorCamera c{k, Extrinsics{}};
-  c.k.fx *= 2, c.k.fy *= 2, c.k.cx = 2 * k.cx + 0.5, c.k.cy = 2 * k.cy + 0.5;
-  c.k.width *= 2, c.k.height *= 2;
-  c.e.translation_m = {0.05, 0, 0};
+ColorView FinerAndBeside(const CameraIntrinsics& k) {
+  ColorView c{cv::Mat(), k, Extrinsics{}};
+  c.intrinsics.fx *= 2, c.intrinsics.fy *= 2, c.intrinsics.cx = 2 * k.cx + 0.5, c.intrinsics.cy = 2 * k.cy + 0.5;
+  c.intrinsics.width *= 2, c.intrinsics.height *= 2;
+  c.depth_to_color.translation_m = {0.05, 0, 0};
   return c;
 }
 
-// The scene's colour view: a light wall, a skin-coloured fist, a dark object; `handle` adds a dark
+// The scene seen by `cam`: a light wall, a skin-coloured fist, a dark object; `handle` adds a dark
 // bar right of the object to the colour view only (a part the depth sensor does not see).
-cv::Mat ColorView(const TestScene& t, const ColorCamera& cam, bool handle) {
+ColorView Seen(const TestScene& t, ColorView cam, bool handle) {
   Scene s = t.scene;
   s.primitives[0].albedo_bgr = {0.8f, 0.8f, 0.8f};
   s.primitives[1].albedo_bgr = {0.45f, 0.55f, 0.8f};
@@ -279,8 +274,9 @@ cv::Mat ColorView(const TestScene& t, const ColorCamera& cam, bool handle) {
     const cv::Vec3d c(t.object_center_m.x + 0.035 + 0.015, t.object_center_m.y, t.object_center_m.z);
     s.primitives.push_back(Primitive::Box(c, cv::Matx33d::eye(), {0.015, 0.035, 0.006}).WithAlbedo({0.1f, 0.1f, 0.1f}));
   }
-  const Scene seen = TransformScene(s, cam.e);
-  return ShadeColor(seen, RasterizeScene(seen, cam.k), cam.k);
+  const Scene seen = TransformScene(s, cam.depth_to_color);
+  cam.image = ShadeColor(seen, RasterizeScene(seen, cam.intrinsics), cam.intrinsics);
+  return cam;
 }
 
 TEST(Objects, ColorChannelSeesPartsWithoutDepthAndIsRegisteredThroughTheCalibration) {
@@ -289,11 +285,9 @@ TEST(Objects, ColorChannelSeesPartsWithoutDepthAndIsRegisteredThroughTheCalibrat
   ASSERT_TRUE(fp.color_channel) << "on by default";
   const size_t hog = static_cast<size_t>((fp.Length() - fp.ScalarCount()) / 4);  // mask, depth, normal, colour
   const size_t color_begin = 3 * hog, color_end = 4 * hog;
-  auto features = [&](const cv::Mat& color, const ColorCamera& cam) {
+  auto features = [&](const ColorView& color) {
     ObjectContext ctx = Ctx(t);
     ctx.color = color;
-    ctx.color_intrinsics = cam.k;
-    ctx.depth_to_color = cam.e;
     auto d = ObjectFromMask(ctx, t.object_mask, 1);
     EXPECT_TRUE(d.has_value());
     d->hand_px = t.hand.palm_center_px;
@@ -304,11 +298,11 @@ TEST(Objects, ColorChannelSeesPartsWithoutDepthAndIsRegisteredThroughTheCalibrat
     for (size_t i = color_begin; i < color_end; ++i) s += (a[i] - b[i]) * (a[i] - b[i]);
     return std::sqrt(s);
   };
-  const ColorCamera same = SameAsDepth(t.k), finer = FinerAndBeside(t.k);
-  const std::vector<float> none = features(cv::Mat(), same);
-  const std::vector<float> a = features(ColorView(t, same, false), same);
-  const std::vector<float> b = features(ColorView(t, finer, false), finer);
-  const std::vector<float> handle = features(ColorView(t, finer, true), finer);
+  const ColorView same = SameAsDepth(t.k), finer = FinerAndBeside(t.k);
+  const std::vector<float> none = features(same);
+  const std::vector<float> a = features(Seen(t, same, false));
+  const std::vector<float> b = features(Seen(t, finer, false));
+  const std::vector<float> handle = features(Seen(t, finer, true));
   ASSERT_EQ(a.size(), static_cast<size_t>(fp.Length()));
   for (size_t i = color_begin; i < color_end; ++i) ASSERT_EQ(none[i], 0.f) << "no colour: a blank channel";
   for (size_t i = 0; i < a.size(); ++i) {
@@ -332,9 +326,9 @@ TEST(Objects, ColorChannelSeesPartsWithoutDepthAndIsRegisteredThroughTheCalibrat
   EXPECT_FALSE(finer_window.Validate().empty());
 
   // A crop wholly outside the colour image: blank too, no error.
-  ColorCamera away = same;
-  away.e.translation_m = {5.0, 0, 0};
-  const std::vector<float> outside = features(ColorView(t, same, false), away);
+  ColorView away = Seen(t, same, false);
+  away.depth_to_color.translation_m = {5.0, 0, 0};
+  const std::vector<float> outside = features(away);
   for (size_t i = color_begin; i < color_end; ++i) ASSERT_EQ(outside[i], 0.f);
 }
 

@@ -241,11 +241,10 @@ Samples SyntheticSamples(const TrainOptions& o, const ObjectFeatureParams& fp, c
         continue;
       }
       matched = true;
-      const PointingColor color = fp.color_channel ? PointingColorOf(f.frame) : PointingColor{};
       const ObjectContext ctx{.depth = f.frame.depth, .depth_unit_m = f.frame.depth_unit_m,
                               .intrinsics = f.frame.calibration.depth, .skin_at_depth = {},
-                              .color_at_depth = r.registered_color, .color = color.image,
-                              .color_intrinsics = color.intrinsics, .depth_to_color = color.depth_to_color};
+                              .color_at_depth = r.registered_color,
+                              .color = fp.color_channel ? PointingColorOf(f.frame) : ColorView{}};
       s.x.push_back(ObjectFeatures(ctx, obj.object, fp));
       s.y.push_back(ToString(f.truth.objects[static_cast<size_t>(gi)].category));
     }
@@ -270,7 +269,7 @@ Samples ManifestSamples(const TrainOptions& o, const ObjectFeatureParams& fp, co
   const std::vector<ObjectSample> rows = ReadObjectManifest(o.manifest);
   Samples s;
   Progress p("reading " + o.manifest, static_cast<int64_t>(rows.size()), !g.quiet);
-  int skipped = 0;
+  int skipped = 0, blank_color = 0;
   for (size_t i = 0; i < rows.size(); ++i) {
     const ObjectSample& row = rows[i];
     const std::string where = "object manifest " + o.manifest + ":" + std::to_string(row.line);
@@ -293,14 +292,15 @@ Samples ManifestSamples(const TrainOptions& o, const ObjectFeatureParams& fp, co
       color = ReadColorImage(row.color);
       // The colour-context channel maps through the calibration; colour edges need it at depth size.
       if (fp.color_channel && color.size() == calib.color.size()) color_frame = color;
+      else if (fp.color_channel) ++blank_color;
       if (color.size() != depth.size()) color = cv::Mat();
     }
     if (fp.edge_channel && color.empty())
       throw IoError(where + ": --edges needs a colour image of the depth image's size");
     cv::Mat mask8 = mask != 0;
     const ObjectContext ctx{.depth = depth, .depth_unit_m = row.depth_unit_m, .intrinsics = calib.depth,
-                            .skin_at_depth = {}, .color_at_depth = color, .color = color_frame,
-                            .color_intrinsics = calib.color, .depth_to_color = calib.depth_to_color};
+                            .skin_at_depth = {}, .color_at_depth = color,
+                            .color = {color_frame, calib.color, calib.depth_to_color}};
     const std::optional<DetectedObject> obj = ObjectFromMask(ctx, mask8, 0, sp);
     if (!obj) {
       ++skipped;
@@ -312,6 +312,10 @@ Samples ManifestSamples(const TrainOptions& o, const ObjectFeatureParams& fp, co
   }
   p.Finish();
   if (skipped) Note(g, "train objects: " + std::to_string(skipped) + " samples with an empty mask or no depth skipped");
+  if (blank_color)
+    Note(g, "train objects: " + std::to_string(blank_color) +
+                " samples have colour of another size than the calibration's colour camera: their colour channel "
+                "is blank (give --calibration, or --no-color)");
   return s;
 }
 

@@ -48,6 +48,14 @@ struct Extrinsics {
   bool IsIdentity() const;
 };
 
+/// A colour frame with the camera that took it and where that camera sits relative to the depth
+/// camera: what a stage needs to look up colour for depth pixels. Empty `image`: no colour.
+struct ColorView {
+  cv::Mat image;                 ///< CV_8UC3 BGR at `intrinsics`' size (RgbdFrame::color).
+  CameraIntrinsics intrinsics;   ///< The colour camera (RgbdCalibration::color).
+  Extrinsics depth_to_color;     ///< RgbdCalibration::depth_to_color.
+};
+
 /// Everything needed to turn a depth frame into metric 3D and relate it to a colour frame.
 struct RgbdCalibration {
   std::string name;            ///< Free text: a preset name or where the calibration came from.

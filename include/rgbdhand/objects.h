@@ -35,14 +35,11 @@ struct ObjectContext {
   /// Optional CV_8UC3 BGR colour sampled at depth size (ColorAtDepth); empty = none. Used only by
   /// features that ask for colour edges.
   cv::Mat color_at_depth;
-  /// Optional colour frame: CV_8UC3 BGR at color_intrinsics' size (RgbdFrame::color), with the
-  /// calibration that relates it to the depth camera; empty = none. Used by the colour-context
-  /// channel (ObjectFeatureParams::color_channel), which looks beyond the depth region: a mug's
-  /// handle turned away from the camera has no valid depth (the sensor's edge holes) but shows in
-  /// colour.
-  cv::Mat color;
-  CameraIntrinsics color_intrinsics{};
-  Extrinsics depth_to_color{};
+  /// Optional colour frame with its camera and the depth-to-colour transform (PointingColorOf(frame));
+  /// empty image = none. Used by the colour-context channel (ObjectFeatureParams::color_channel),
+  /// which looks beyond the depth region: a mug's handle turned away from the camera has no valid
+  /// depth (the sensor's edge holes) but shows in colour.
+  ColorView color{};
 };
 
 /// The object's region next to a hand.

@@ -93,11 +93,7 @@ struct PointingParams {
 /// The colour frame for kFingerLine's colour refinement. A finger is two or three depth pixels wide
 /// at 2.5 m and most of them have no reading; the colour camera sees it whole and, on a Kinect v2,
 /// at 2.9 times the depth camera's resolution. Empty `image`: depth only.
-struct PointingColor {
-  cv::Mat image;                 ///< CV_8UC3 BGR at `intrinsics`' size (RgbdFrame::color).
-  CameraIntrinsics intrinsics;   ///< The colour camera (RgbdCalibration::color).
-  Extrinsics depth_to_color;     ///< RgbdCalibration::depth_to_color.
-};
+using PointingColor = ColorView;
 
 /// The frame's colour for the refinement: empty (depth only) when the frame has no colour, or colour
 /// that is not CV_8UC3 at its calibration's colour size (EstimatePointing would reject it).

@@ -63,49 +63,46 @@ int ChannelCount(const ObjectFeatureParams& p) {
   return int(p.mask_channel) + int(p.depth_channel) + int(p.normal_channel) + int(p.edge_channel);
 }
 
-/// The colour-context window: the region crop `m` (bbox-local depth pixels to window pixels)
-/// widened by `context` about the window's centre, sampled from the colour frame. The window's
-/// corners are taken back to depth pixels, back-projected at the region's depth `z_m` and projected
-/// into the colour camera; the affine map through three of them is exact for a fronto-parallel
-/// patch and within a fraction of a pixel for a held object's depth extent. The colour ROI is
-/// reduced first (area averaging) when it is finer than the window, so the window does not alias.
-/// Returns false (window untouched) when the crop falls outside the colour image.
-bool ColorContextWindow(const ObjectContext& ctx, const cv::Mat& m, cv::Point box_tl, double z_m, double context,
-                        int window_px, cv::Mat& out) {
-  const double c = 0.5 * (window_px - 1);
-  cv::Mat widen = (cv::Mat_<double>(3, 3) << 1 / context, 0, c * (1 - 1 / context), 0, 1 / context,
-                   c * (1 - 1 / context), 0, 0, 1);
-  cv::Mat m3 = cv::Mat::eye(3, 3, CV_64F);
-  m.copyTo(m3.rowRange(0, 2));
-  const cv::Mat widened = widen * m3;
-  cv::Mat from_window;
-  const cv::Mat to_window = widened.rowRange(0, 2);
-  cv::invertAffineTransform(to_window, from_window);
-  const double last = window_px - 1;
+/// The colour-context window: the region crop `m` (bbox-local depth pixels to the depth channels'
+/// `window_px` window) widened by `context` about its centre, sampled from the colour frame into a
+/// `color_px` window. The window's corners are taken back to depth pixels, back-projected at the
+/// region's depth `z_m` and projected into the colour camera; the affine map through three of them
+/// is exact for a fronto-parallel patch and within a fraction of a pixel for a held object's depth
+/// extent. The colour ROI is reduced first (area averaging) when it is finer than the window, so the
+/// window does not alias. Returns false (window untouched) when the crop falls outside the colour
+/// image.
+bool ColorContextWindow(const ObjectContext& ctx, const cv::Mat& m, int window_px, cv::Point box_tl, double z_m,
+                        double context, int color_px, cv::Mat& out) {
+  cv::Mat from_window;  // depth channels' window -> bbox-local depth pixels
+  cv::invertAffineTransform(m, from_window);
+  const cv::Matx23d inv(from_window);
+  // A colour-window pixel w lies at c_d + (w - c_c) s in the depth channels' window.
+  const double c_d = 0.5 * (window_px - 1), c_c = 0.5 * (color_px - 1);
+  const double s = context * (window_px - 1) / double(color_px - 1);
+  const double last = color_px - 1;
   const cv::Point2d corners[4] = {{0, 0}, {last, 0}, {0, last}, {last, last}};
   cv::Point2f win_pts[3], col_pts[3];
   double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
   for (int i = 0; i < 4; ++i) {
     const cv::Point2d w = corners[i];
-    const double u = from_window.at<double>(0, 0) * w.x + from_window.at<double>(0, 1) * w.y +
-                     from_window.at<double>(0, 2) + box_tl.x;
-    const double v = from_window.at<double>(1, 0) * w.x + from_window.at<double>(1, 1) * w.y +
-                     from_window.at<double>(1, 2) + box_tl.y;
-    const cv::Point3d q = Transform(ctx.depth_to_color, BackProject(ctx.intrinsics, u, v, z_m));
+    const cv::Vec3d wd(c_d + (w.x - c_c) * s, c_d + (w.y - c_c) * s, 1);
+    const cv::Vec2d d = inv * wd;
+    const cv::Point3d q =
+        Transform(ctx.color.depth_to_color, BackProject(ctx.intrinsics, d[0] + box_tl.x, d[1] + box_tl.y, z_m));
     if (!(q.z > 0)) return false;
-    const cv::Point2d px = Project(ctx.color_intrinsics, q);
+    const cv::Point2d px = Project(ctx.color.intrinsics, q);
     if (i < 3) win_pts[i] = cv::Point2f(w), col_pts[i] = cv::Point2f(px);
     x0 = std::min(x0, px.x), y0 = std::min(y0, px.y), x1 = std::max(x1, px.x), y1 = std::max(y1, px.y);
   }
   const cv::Rect roi = cv::Rect(cv::Point(int(std::floor(x0)) - 2, int(std::floor(y0)) - 2),
                                 cv::Point(int(std::ceil(x1)) + 3, int(std::ceil(y1)) + 3)) &
-                       cv::Rect(0, 0, ctx.color.cols, ctx.color.rows);
+                       cv::Rect(0, 0, ctx.color.image.cols, ctx.color.image.rows);
   if (roi.width < 2 || roi.height < 2) return false;
   cv::Mat a = cv::getAffineTransform(win_pts, col_pts);  // window -> colour pixels
   a.at<double>(0, 2) -= roi.x;
   a.at<double>(1, 2) -= roi.y;
   thread_local cv::Mat gray, reduced;
-  cv::cvtColor(ctx.color(roi), gray, cv::COLOR_BGR2GRAY);
+  cv::cvtColor(ctx.color.image(roi), gray, cv::COLOR_BGR2GRAY);
   const cv::Mat* src = &gray;
   const double step = std::sqrt(std::abs(cv::determinant(a.colRange(0, 2))));  // colour px per window px
   if (step > 1.25) {
@@ -119,7 +116,7 @@ bool ColorContextWindow(const ObjectContext& ctx, const cv::Mat& m, cv::Point bo
     a.at<double>(1, 2) += 0.5 * sy - 0.5;
     src = &reduced;
   }
-  cv::warpAffine(*src, out, a, cv::Size(window_px, window_px), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
+  cv::warpAffine(*src, out, a, cv::Size(color_px, color_px), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
                  cv::BORDER_REPLICATE);
   return true;
 }
@@ -407,12 +404,9 @@ std::vector<float> ObjectFeatures(const ObjectContext& ctx, const DetectedObject
     out.insert(out.end(), desc.begin(), desc.end());
   }
   if (p.color_channel) {
-    // The colour window may be finer than the depth channels' (color_window_px): the same crop,
-    // its transform scaled to the larger window.
-    const int cw = ColorWindow(p);
-    cv::Mat to_color_window = M * (double(cw - 1) / double(p.window_px - 1));
-    if (!ctx.color.empty() &&
-        ColorContextWindow(ctx, to_color_window, box.tl(), zm, p.color_context, cw, warped)) {
+    const int cw = ColorWindow(p);  // may be finer than the depth channels' (color_window_px)
+    if (!ctx.color.image.empty() &&
+        ColorContextWindow(ctx, M, p.window_px, box.tl(), zm, p.color_context, cw, warped)) {
       Hog(cw, p.cell_px, p.bins).compute(warped, desc);
       out.insert(out.end(), desc.begin(), desc.end());
     } else {

@@ -198,10 +198,10 @@ void CheckObjectContext(const ObjectContext& ctx, const char* function) {
     RequireType(ctx.color_at_depth, CV_8UC3, function, "ctx.color_at_depth");
     RequireSize(ctx.color_at_depth, ctx.depth.size(), function, "ctx.color_at_depth", "ctx.depth");
   }
-  if (!ctx.color.empty()) {
-    RequireType(ctx.color, CV_8UC3, function, "ctx.color");
-    RequireSize(ctx.color, ctx.color_intrinsics.size(), function, "ctx.color", "ctx.color_intrinsics");
-    ThrowIfInvalid(ctx.color_intrinsics.Validate("ctx.color_intrinsics"), function);
+  if (!ctx.color.image.empty()) {
+    RequireType(ctx.color.image, CV_8UC3, function, "ctx.color.image");
+    RequireSize(ctx.color.image, ctx.color.intrinsics.size(), function, "ctx.color.image", "ctx.color.intrinsics");
+    ThrowIfInvalid(ctx.color.intrinsics.Validate("ctx.color.intrinsics"), function);
   }
 }
 

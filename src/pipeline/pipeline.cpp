@@ -351,10 +351,7 @@ FrameResult Pipeline::Analyze(const RgbdFrame& input) const {
                       .intrinsics = frame.calibration.depth, .skin_at_depth = {},
                       .color_at_depth = result.registered_color};
     if (impl_->object_classifier && impl_->object_classifier->model().features.color_channel) {
-      const PointingColor color = PointingColorOf(frame);  // validated: CV_8UC3 at the colour size
-      ctx.color = color.image;
-      ctx.color_intrinsics = color.intrinsics;
-      ctx.depth_to_color = color.depth_to_color;
+      ctx.color = PointingColorOf(frame);  // validated: CV_8UC3 at the colour size
     }
     if (!skin_mask.empty()) ctx.skin_at_depth = SkinAtDepthAroundHands(frame, skin_mask, result.hands,
                                                                        impl_->object_segment.search_radius_m);
