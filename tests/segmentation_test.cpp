@@ -133,12 +133,17 @@ TEST(SegmentationScenes, TwoHandsOfOnePerson) {
 // camera (`synth --frames 200 --seed 3 --hands 2 --people 1`, frames 65..79). The forearm is the
 // nearest point of what is left after the first hand; before the second candidate moved to its
 // arm's end like the first, the forearm was reported and the raised hand missed in all 15 frames.
-TEST(SegmentationScenes, Regression_5_SecondHandAtTheEndOfAForearmLeaningForward) {
+// `synth --frames 200 --seed 3 --hands 2 --people 1` (the "2 hands, 1 person" set of docs/segmentation.md).
+SynthSequence TwoHandsOnePersonSeed3() {
   SynthParams p;
   p.frames = 200;
   p.hands_per_person = 2;
   p.people = 1;
-  const SynthSequence seq(p, FastKinect(), 3);
+  return SynthSequence(p, FastKinect(), 3);
+}
+
+TEST(SegmentationScenes, Regression_5_SecondHandAtTheEndOfAForearmLeaningForward) {
+  const SynthSequence seq = TwoHandsOnePersonSeed3();
   const HandSegmenter seg;
   int found = 0;
   for (int i = 65; i < 80; i += 2) {
@@ -152,6 +157,57 @@ TEST(SegmentationScenes, Regression_5_SecondHandAtTheEndOfAForearmLeaningForward
     found += m.found;
   }
   EXPECT_EQ(found, 16);
+}
+
+// Issue 5: the sphere holds the palm (SphereParams::hold_palm). The same recording's second hand
+// (`synth --seed 3 --hands 2 --people 1`), raised open beside the head in frames 0..44, has its
+// nearest point at the fingertips; the 0.14 m sphere around them ended in the palm, and the palm
+// centre of what was left sat 3 to 5 px towards the fingers (`eval segment`: median palm error 37 mm
+// over those 45 frames).
+// Moved towards the palm by the shortfall, the sphere holds the palm out to the wrist cut.
+TEST(SegmentationScenes, SphereHoldsThePalmOfAHandHeldUpWithItsFingertipsNearest) {
+  const SynthSequence seq = TwoHandsOnePersonSeed3();
+  SegmentationParams off;
+  off.sphere.hold_palm = false;
+  const HandSegmenter held, kept(off);
+  double iou[2] = {0, 0}, palm[2] = {0, 0};
+  int n = 0;
+  for (int i = 2; i < 44; i += 6) {
+    const SynthFrame f = seq.Render(i);
+    const HandGroundTruth* open = nullptr;
+    for (const HandGroundTruth& g : f.ground_truth.hands)
+      if (g.gesture == Gesture::kOpen) open = &g;
+    ASSERT_NE(open, nullptr) << "frame " << i;
+    const cv::Mat gt = f.hand_mask == open->id;
+    const int area = cv::countNonZero(gt);
+    const HandSegmenter* segs[2] = {&kept, &held};
+    for (int k = 0; k < 2; ++k) {
+      const SegmentationResult r = segs[k]->Segment(f.frame);
+      EXPECT_EQ(r.hands.size(), 2u) << "frame " << i;
+      double best = 0;
+      const HandObservation* match = nullptr;
+      for (const HandObservation& h : r.hands) {
+        const int inter = cv::countNonZero(gt(h.bbox_px) & h.Silhouette());
+        const double v = double(inter) / (area + cv::countNonZero(h.Silhouette()) - inter);
+        if (v > best) {
+          best = v;
+          match = &h;
+        }
+      }
+      ASSERT_NE(match, nullptr) << "frame " << i;
+      iou[k] += best;
+      palm[k] += cv::norm(cv::Vec3d(match->palm_center_m.x, match->palm_center_m.y, match->palm_center_m.z) -
+                          open->palm_center_m);
+    }
+    ++n;
+  }
+  ASSERT_EQ(n, 7);
+  for (double& v : iou) v /= n;
+  for (double& v : palm) v /= n;
+  // Measured (silhouette IoU, 3D palm-centre error, mean of the 7 frames): 0.653 -> 0.812, 29.6 -> 23.8 mm.
+  EXPECT_GT(iou[1], iou[0] + 0.10) << iou[0] << " -> " << iou[1];
+  EXPECT_GT(iou[1], 0.78);
+  EXPECT_LT(palm[1], palm[0] - 0.004) << palm[0] << " -> " << palm[1];
 }
 
 TEST(SegmentationScenes, TwoPeopleOneHandEach) {
@@ -514,6 +570,10 @@ TEST(SegmentationContract, RejectsBadInputAndParams) {
     EXPECT_NE(std::string(e.what()).find("sphere.radius_m"), std::string::npos) << e.what();
   }
   EXPECT_TRUE(SegmentationParams{}.Validate().empty());
+  SegmentationParams q;
+  q.sphere.hold_palm_min_m = -0.01;
+  ASSERT_EQ(q.Validate().size(), 1u);
+  EXPECT_NE(q.Validate()[0].find("sphere.hold_palm_min_m"), std::string::npos) << q.Validate()[0];
 }
 
 TEST(SegmentationNames, RoundTrip) {

@@ -213,6 +213,7 @@ struct SegOptions {
   std::string fuse;
   std::string skin_method = "hsv";
   double sphere_radius_m = 0;
+  bool no_hold_palm = false;
   int max_hands = 2;
   bool no_people = false;
   bool no_planes = false;
@@ -235,6 +236,10 @@ void AddSegOptions(CLI::App& cmd, SegOptions& o, bool eval) {
       ->capture_default_str();
   cmd.add_option("--sphere-radius-m", o.sphere_radius_m, "sphere, sphere-grow: radius, metres (default " + Number(SphereParams{}.radius_m) + ")")
       ->check(CLI::Range(0.0, 1.0));
+  cmd.add_flag("--no-hold-palm", o.no_hold_palm,
+               "sphere, sphere-grow: keep the first sphere even where it ends in the palm (by default, when the palm "
+               "disc out to the fixed wrist cut reaches beyond the sphere, the sphere moves towards the palm "
+               "centre by the shortfall and the hand is cut out again; docs/segmentation.md)");
   cmd.add_option("--max-hands", o.max_hands, "Hands per person at most, 1 or 2")->capture_default_str()->check(CLI::Range(1, 2));
   cmd.add_option("--wrist-cut-radii", o.wrist_cut_radii, "Wrist cut this many palm radii from the palm centre (default " + Number(HandShapeParams{}.wrist_cut_palm_radii) + ")")
       ->check(CLI::Range(0.5, 4.0));
@@ -269,6 +274,7 @@ SegmentationParams MakeParams(const SegOptions& o, SegmentMethod method) {
   SegmentationParams p;
   p.method = method;
   if (o.sphere_radius_m > 0) p.sphere.radius_m = o.sphere_radius_m;
+  p.sphere.hold_palm = !o.no_hold_palm;
   p.candidates.max_hands_per_person = o.max_hands;
   p.find_people = !o.no_people;
   p.planes.enabled = !o.no_planes;

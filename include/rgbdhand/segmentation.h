@@ -153,6 +153,16 @@ struct SphereParams {
   double radius_m = 0.14;          ///< Metres; (0, 1].
   double radius_fraction = 0.3;    ///< Relative depth: image radius as a fraction of the height; (0, 1].
   double radius_units = 20;        ///< Relative depth: depth radius in units; > 0.
+  /// Metric depth: the sphere holds the palm. When the hand cut out of the sphere has its palm disc,
+  /// out to the fixed wrist cut (HandShapeParams::wrist_cut_palm_radii from the palm centre), reaching
+  /// beyond the sphere (a candidate at the fingertips of a hand held up: the sphere ends in the
+  /// palm), the sphere moves from the candidate towards the palm centre by that shortfall and the
+  /// hand is cut out again. docs/segmentation.md.
+  bool hold_palm = true;
+  /// hold_palm: the smallest shortfall that moves the sphere, metres; [0, 1]. Below 1 cm the new mask
+  /// differs by a pixel or so, and every move costs a second cut (scene 0 of the pipeline benchmark:
+  /// +8 % instructions with 0, +2.5 % with 0.01, for the same masks within 0.004 mean IoU).
+  double hold_palm_min_m = 0.01;
   std::vector<std::string> Validate() const;
 };
 

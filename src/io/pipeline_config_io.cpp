@@ -244,6 +244,8 @@ void Visit(V& v, SegmentationParams& p) {
     v.Field("radius_m", p.sphere.radius_m);
     v.Field("radius_fraction", p.sphere.radius_fraction);
     v.Field("radius_units", p.sphere.radius_units);
+    v.Field("hold_palm", p.sphere.hold_palm);
+    v.Field("hold_palm_min_m", p.sphere.hold_palm_min_m);
   });
   v.Section("grow", "methods grow and sphere-grow: seed growing", [&] {
     v.Field("step_m", p.grow.step_m);

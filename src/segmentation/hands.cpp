@@ -545,25 +545,34 @@ class Segmentation {
     if (!(len > 0)) return std::nullopt;
     const double shift_px = s_.Pixels(0.4 * p_.sphere.radius_m, 0, c.depth_units);
     const cv::Point2d target = cv::Point2d(c.px) + away * (shift_px / len);
-    const uint8_t pid = static_cast<uint8_t>(c.person_id);
     const double tol = s_.Units(0.05, 5);
     const int r = std::max(2, static_cast<int>(std::lround(0.25 * shift_px)));
     const cv::Point t(static_cast<int>(std::lround(target.x)), static_cast<int>(std::lround(target.y)));
     const cv::Rect window = cv::Rect(t.x - r, t.y - r, 2 * r + 1, 2 * r + 1) & cv::Rect(0, 0, depth_.cols, depth_.rows);
+    return PixelNearest(c, window, target, [&](int, int, uint16_t d) { return std::abs(d - c.depth_units) <= tol; });
+  }
+
+  // The candidate moved to the pixel of `window` nearest `target` in the image (first in scan order
+  // among equals) that has a reading, belongs to the candidate's person and passes ok(x, y, depth);
+  // nullopt when there is none.
+  template <class Ok>
+  std::optional<HandCandidate> PixelNearest(const HandCandidate& c, cv::Rect window, cv::Point2d target, Ok ok) const {
+    const uint8_t pid = static_cast<uint8_t>(c.person_id);
+    const Geometry g{s_};
     double best = 1e300;
     std::optional<HandCandidate> out;
     for (int y = window.y; y < window.br().y; ++y) {
       const uint16_t* d = depth_.ptr<uint16_t>(y);
       const uint8_t* l = labels_.ptr<uint8_t>(y);
       for (int x = window.x; x < window.br().x; ++x) {
-        if (!d[x] || l[x] != pid || std::abs(d[x] - c.depth_units) > tol) continue;
+        if (!d[x] || l[x] != pid || !ok(x, y, d[x])) continue;
         const double d2 = (x - target.x) * (x - target.x) + (y - target.y) * (y - target.y);
         if (d2 < best) {
           best = d2;
           HandCandidate m = c;
           m.px = {x, y};
           m.depth_units = d[x];
-          m.point_m = Geometry{s_}.At(x, y, d[x]);
+          m.point_m = g.At(x, y, d[x]);
           out = m;
         }
       }
@@ -578,6 +587,50 @@ class Segmentation {
       Region again = RegionAround(*moved);
       if (again.arm_hint) reg = std::move(again);
     }
+    std::optional<HandObservation> h = Shape(cand, reg, rough);
+    if (!h) return h;
+    // The sphere must hold the palm (SphereParams::hold_palm): when it ends in the palm, the hand is
+    // cut out again from a sphere moved towards the palm centre. The first cut stands when the second
+    // finds no hand, or one that is not the same hand held whole (its mask misses the first palm centre).
+    if (const auto held = TowardsPalm(cand, *h)) {
+      Region again = RegionAround(*held);
+      Region rough_again;
+      std::optional<HandObservation> h2 = Shape(*held, again, rough ? &rough_again : nullptr);
+      const cv::Point pc(int(std::lround(h->palm_center_px.x)), int(std::lround(h->palm_center_px.y)));
+      if (h2 && h2->bbox_px.contains(pc) && h2->mask.at<uint8_t>(pc - h2->bbox_px.tl())) {
+        if (rough) *rough = std::move(rough_again);
+        return h2;
+      }
+    }
+    return h;
+  }
+
+  // The sphere's centre moved so that it holds the palm disc out to the fixed wrist cut
+  // (SphereParams::hold_palm; sphere methods, metric depth, person-sized layers), or nullopt when it
+  // does already. With c the candidate, p the palm centre, r the palm radius and R the sphere's
+  // radius, the disc reaches |p - c| + k r from c (k = HandShapeParams::wrist_cut_palm_radii). When
+  // that exceeds R by more than SphereParams::hold_palm_min_m, the centre moves from c towards p by
+  // the shortfall, to the hand's pixel nearest that point in the image. Moving it all the way to p
+  // takes in more forearm than the wrist cut removes (mean IoU 0.852 -> 0.840 on the two-hand set,
+  // 0.864 by the shortfall; docs/segmentation.md). A stand-in person (a hand crop) keeps its sphere:
+  // it holds the crop's hand already, and moving it took in the background of ASL crops.
+  std::optional<HandCandidate> TowardsPalm(const HandCandidate& c, const HandObservation& h) const {
+    const bool sphere = p_.method == SegmentMethod::kSphere || p_.method == SegmentMethod::kSphereGrow;
+    if (!p_.sphere.hold_palm || !sphere || !s_.metric || !c.full_size_person || !std::isfinite(h.palm_radius_m) ||
+        !std::isfinite(h.palm_center_m.z) || !(h.palm_center_m.z > 0))
+      return std::nullopt;
+    const double dist = cv::norm(h.palm_center_m - c.point_m);
+    const double shortfall = dist + p_.shape.wrist_cut_palm_radii * h.palm_radius_m - p_.sphere.radius_m;
+    if (!(shortfall > p_.sphere.hold_palm_min_m) || !(dist > 0)) return std::nullopt;
+    const cv::Point3d t = c.point_m + (h.palm_center_m - c.point_m) * std::min(1.0, shortfall / dist);
+    if (!(t.z > 0)) return std::nullopt;
+    const cv::Point2d target(s_.k.fx * t.x / t.z + s_.k.cx, s_.k.fy * t.y / t.z + s_.k.cy);
+    return PixelNearest(c, h.bbox_px, target,
+                        [&](int x, int y, uint16_t) { return h.mask.at<uint8_t>(y - h.bbox_px.y, x - h.bbox_px.x) != 0; });
+  }
+
+  // The region's edge holes, fusion, checks and shape: the hand of one region, or nullopt.
+  std::optional<HandObservation> Shape(const HandCandidate& cand, Region& reg, Region* rough) const {
     const bool silhouette = p_.tight_silhouette && !p_.tight_edges && p_.fill_edge_holes_px > 0;
     cv::Mat kept_only;  // the region before its edge holes join (for the silhouette)
     if (silhouette) kept_only = reg.mask.clone();

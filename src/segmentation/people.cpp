@@ -253,9 +253,13 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
   }
   // Region growing from each peak's densest point. The flood mask holds 1 = blocked (unavailable),
   // k >= 2 = grown part k; floodFill never enters a non-zero mask pixel.
-  cv::Mat flood(depth.rows + 2, depth.cols + 2, CV_8UC1, cv::Scalar(1));
+  cv::Mat flood(depth.rows + 2, depth.cols + 2, CV_8UC1);
+  flood.row(0).setTo(1);
+  flood.row(flood.rows - 1).setTo(1);
+  flood.col(0).setTo(1);
+  flood.col(flood.cols - 1).setTo(1);
   cv::Mat inner = flood(cv::Rect(1, 1, depth.cols, depth.rows));
-  inner.setTo(0, avail);
+  cv::threshold(avail, inner, 0, 1, cv::THRESH_BINARY_INV);  // 0 where available, else 1 (one pass)
   const int cell = pp.density_cell_px;
   const int gr = (depth.rows + cell - 1) / cell, gc = (depth.cols + cell - 1) / cell;
   std::vector<int> density(size_t(gr) * size_t(gc));
@@ -321,7 +325,7 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
   depth.convertTo(depth_f, CV_32F);
   const double step = s.metric ? pp.grow_step_m / s.unit_m : pp.grow_step_units;
   // Depth percentiles of a part by counting (the same order statistics nth_element would give).
-  std::vector<int> depth_count(65536, 0);
+  std::vector<int> depth_count(size_t(max_d) + 1, 0);  // a part's pixels are available: depth <= max_d
   // Visits the pixels of part `label` within `box` once: takes them off the cell table (when
   // `take_off`) and measures the part's depth percentiles. False when the part has no pixel.
   const auto account = [&](Part& part, bool take_off) {

@@ -142,6 +142,7 @@ std::vector<std::string> SphereParams::Validate() const {
   Range(e, "radius_m", radius_m, 1e-4, 1);
   Range(e, "radius_fraction", radius_fraction, 1e-6, 1);
   Positive(e, "radius_units", radius_units);
+  Range(e, "hold_palm_min_m", hold_palm_min_m, 0, 1);
   return e;
 }
 
