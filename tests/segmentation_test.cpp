@@ -5,6 +5,7 @@
 #include <cmath>
 #include <fstream>
 #include <string>
+#include <utility>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
@@ -159,6 +160,27 @@ TEST(SegmentationScenes, Regression_5_SecondHandAtTheEndOfAForearmLeaningForward
   EXPECT_EQ(found, 16);
 }
 
+// The hand of `frame` showing `gesture` (nullptr when none does).
+const HandGroundTruth* HandShowing(const SynthFrame& frame, Gesture gesture) {
+  for (const HandGroundTruth& g : frame.ground_truth.hands)
+    if (g.gesture == gesture) return &g;
+  return nullptr;
+}
+
+// The found hand whose silhouette has the largest IoU with the ground-truth hand `id`, and that IoU
+// ({nullptr, 0} when none overlaps it).
+std::pair<const HandObservation*, double> BestSilhouette(const SynthFrame& frame, int id, const SegmentationResult& r) {
+  const cv::Mat gt = frame.hand_mask == id;
+  const int area = cv::countNonZero(gt);
+  std::pair<const HandObservation*, double> best{nullptr, 0.0};
+  for (const HandObservation& h : r.hands) {
+    const int inter = cv::countNonZero(gt(h.bbox_px) & h.Silhouette());
+    const double v = double(inter) / (area + cv::countNonZero(h.Silhouette()) - inter);
+    if (v > best.second) best = {&h, v};
+  }
+  return best;
+}
+
 // Issue 5: the sphere holds the palm (SphereParams::hold_palm). The same recording's second hand
 // (`synth --seed 3 --hands 2 --people 1`), raised open beside the head in frames 0..44, has its
 // nearest point at the fingertips; the 0.14 m sphere around them ended in the palm, and the palm
@@ -174,26 +196,13 @@ TEST(SegmentationScenes, SphereHoldsThePalmOfAHandHeldUpWithItsFingertipsNearest
   int n = 0;
   for (int i = 2; i < 44; i += 6) {
     const SynthFrame f = seq.Render(i);
-    const HandGroundTruth* open = nullptr;
-    for (const HandGroundTruth& g : f.ground_truth.hands)
-      if (g.gesture == Gesture::kOpen) open = &g;
+    const HandGroundTruth* open = HandShowing(f, Gesture::kOpen);
     ASSERT_NE(open, nullptr) << "frame " << i;
-    const cv::Mat gt = f.hand_mask == open->id;
-    const int area = cv::countNonZero(gt);
     const HandSegmenter* segs[2] = {&kept, &held};
     for (int k = 0; k < 2; ++k) {
       const SegmentationResult r = segs[k]->Segment(f.frame);
       EXPECT_EQ(r.hands.size(), 2u) << "frame " << i;
-      double best = 0;
-      const HandObservation* match = nullptr;
-      for (const HandObservation& h : r.hands) {
-        const int inter = cv::countNonZero(gt(h.bbox_px) & h.Silhouette());
-        const double v = double(inter) / (area + cv::countNonZero(h.Silhouette()) - inter);
-        if (v > best) {
-          best = v;
-          match = &h;
-        }
-      }
+      const auto [match, best] = BestSilhouette(f, open->id, r);
       ASSERT_NE(match, nullptr) << "frame " << i;
       iou[k] += best;
       palm[k] += cv::norm(cv::Vec3d(match->palm_center_m.x, match->palm_center_m.y, match->palm_center_m.z) -
@@ -208,6 +217,27 @@ TEST(SegmentationScenes, SphereHoldsThePalmOfAHandHeldUpWithItsFingertipsNearest
   EXPECT_GT(iou[1], iou[0] + 0.10) << iou[0] << " -> " << iou[1];
   EXPECT_GT(iou[1], 0.78);
   EXPECT_LT(palm[1], palm[0] - 0.004) << palm[0] << " -> " << palm[1];
+}
+
+// A "four" hand whose folded thumb, across the palm, is its nearest point: the candidate moves away
+// from the arm, towards the fingers, and the sphere cut from there ended a few rows short of the
+// wrist. The palm's reach was measured from the candidate before the move, so the sphere was never
+// moved back towards the palm. Measured from the sphere's own centre it is (session 22).
+TEST(SegmentationScenes, SphereHoldsThePalmFromWhereItWasCutAfterTheMoveAwayFromTheArm) {
+  const SynthSequence seq = TwoHandsOnePersonSeed3();
+  const HandSegmenter seg;
+  double iou = 0;
+  int n = 0;
+  for (int i : {67, 135, 150, 152}) {
+    const SynthFrame f = seq.Render(i);
+    const HandGroundTruth* four = HandShowing(f, Gesture::kFour);
+    ASSERT_NE(four, nullptr) << "frame " << i;
+    iou += BestSilhouette(f, four->id, seg.Segment(f.frame)).second;
+    ++n;
+  }
+  iou /= n;
+  // Measured (silhouette IoU, mean of the 4 frames): 0.837 with the reach from the candidate, 0.869.
+  EXPECT_GT(iou, 0.86);
 }
 
 TEST(SegmentationScenes, TwoPeopleOneHandEach) {

@@ -583,16 +583,22 @@ class Segmentation {
   // Cuts out, describes and checks one candidate; the rough region is returned for exclusion.
   std::optional<HandObservation> Describe(const HandCandidate& cand, Region* rough) const {
     Region reg = RegionAround(cand);
+    HandCandidate centre = cand;  // the centre of the sphere `reg` was cut from
     if (const auto moved = AwayFromArm(cand, reg)) {
       Region again = RegionAround(*moved);
-      if (again.arm_hint) reg = std::move(again);
+      if (again.arm_hint) {
+        reg = std::move(again);
+        centre = *moved;
+      }
     }
     std::optional<HandObservation> h = Shape(cand, reg, rough);
     if (!h) return h;
     // The sphere must hold the palm (SphereParams::hold_palm): when it ends in the palm, the hand is
     // cut out again from a sphere moved towards the palm centre. The first cut stands when the second
     // finds no hand, or one that is not the same hand held whole (its mask misses the first palm centre).
-    if (const auto held = TowardsPalm(cand, *h)) {
+    // The reach is measured from the centre of the sphere the hand was cut from: after the move away
+    // from the arm that is not the candidate.
+    if (const auto held = TowardsPalm(centre, *h)) {
       Region again = RegionAround(*held);
       Region rough_again;
       std::optional<HandObservation> h2 = Shape(*held, again, rough ? &rough_again : nullptr);
