@@ -5,6 +5,7 @@
 #include <set>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 #include "gesture_test_support.h"
@@ -257,6 +258,27 @@ TEST(GestureCli, FingertipsDumpFolderIsMadeFirst) {
                                           test::ShellQuote(dir / "new" / "dump"));
   EXPECT_EQ(ok.code, 0) << ok.out;
   EXPECT_TRUE(std::filesystem::is_directory(dir / "new" / "dump"));
+}
+
+// `eval fingertips --test-sequences N` takes its frames from N sequences, seeds --seed, +1, ...
+// (one sequence draws one hand pose): 6 frames of 3 sequences are the hands of 2 frames of each.
+TEST(GestureCli, FingertipsTestSequencesSplitTheFramesOverSeeds) {
+  const auto Run = [](const std::string& args) {
+    const test::CliResult r = test::RunCli("--quiet eval fingertips --train-frames 0 --json " + args);
+    EXPECT_EQ(r.code, 0) << r.out;
+    return nlohmann::json::parse(r.out.substr(r.out.find('{')));
+  };
+  const nlohmann::json all = Run("--frames 6 --test-sequences 3 --seed 40");
+  EXPECT_EQ(all["test_sequences"].get<int>(), 3);
+  int hands = 0, skipped = 0;
+  for (int seed = 40; seed < 43; ++seed) {
+    const nlohmann::json one = Run("--frames 2 --test-sequences 1 --seed " + std::to_string(seed));
+    hands += one["hands"].get<int>();
+    skipped += one["skipped"].get<int>();
+  }
+  EXPECT_GT(hands, 0);
+  EXPECT_EQ(all["hands"].get<int>(), hands);
+  EXPECT_EQ(all["skipped"].get<int>(), skipped);
 }
 
 // `curve --crop` on a designed silhouette writes the curve and finds its fingers; a crop too small

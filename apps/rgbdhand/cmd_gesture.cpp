@@ -631,6 +631,7 @@ void RunCurve(const CurveOptions& o, const GlobalOptions& g) {
 
 struct TipOptions {
   int frames = 1000;
+  int test_sequences = 50;    // the evaluation frames come from this many sequences (seeds seed, seed + 1, ...)
   int train_frames = 1800;    // rendered training frames in total
   int train_sequences = 150;  // ... from this many sequences (seeds train_seed, train_seed + 1, ...)
   int train_stride = 3;       // every this many frames of each
@@ -689,6 +690,23 @@ std::vector<SynthHand> RenderHands(const TipOptions& o, uint64_t seed, int frame
   return out;
 }
 
+// The evaluation hands: o.frames consecutive frames split over o.test_sequences sequences, seeds
+// o.seed, o.seed + 1, ... (one sequence draws one hand pose; one sequence alone is one pose).
+std::vector<SynthHand> RenderTestHands(const TipOptions& o, const GlobalOptions& g, int* skipped) {
+  const int sequences = std::max(1, std::min(o.test_sequences, o.frames));
+  if (sequences == 1) return RenderHands(o, o.seed, o.frames, g, skipped);
+  std::vector<SynthHand> out;
+  Progress p("rendering test sequences", sequences, !g.quiet);
+  for (int k = 0; k < sequences; ++k) {
+    const int frames = o.frames / sequences + (k < o.frames % sequences ? 1 : 0);
+    std::vector<SynthHand> part = RenderHands(o, o.seed + uint64_t(k), frames, g, skipped, 1, false);
+    out.insert(out.end(), std::make_move_iterator(part.begin()), std::make_move_iterator(part.end()));
+    p.Update(k + 1);
+  }
+  p.Finish();
+  return out;
+}
+
 // The spread of a set's hand poses, from the ground truth: the image angle of palm centre -> the mean
 // of the four fingertips (45-degree bins, 0 = +x, 90 = up) and the palm depth range. One synthetic
 // sequence holds one hand whose in-plane rotation, tilt and depth are drawn once per sequence.
@@ -726,7 +744,7 @@ void RunTips(const TipOptions& o, const GlobalOptions& g) {
   const auto kinds = ParseClassifiers(o.classifier);
   params.kind = kinds.at(0);
   int skipped = 0;
-  const std::vector<SynthHand> hands = RenderHands(o, o.seed, o.frames, g, &skipped);
+  const std::vector<SynthHand> hands = RenderTestHands(o, g, &skipped);
   Note(g, "test set: " + PoseSpread(hands));
   int64_t tp = 0, fp = 0, fn = 0, count_ok = 0;
   double ms = 0;
@@ -795,7 +813,8 @@ void RunTips(const TipOptions& o, const GlobalOptions& g) {
     Progress p("rendering training sequences", sequences, !g.quiet);
     uint64_t seed = base;
     for (int k = 0; k < sequences; ++k, ++seed) {
-      if (seed == o.seed) ++seed;  // never the test sequence
+      const uint64_t test_end = o.seed + uint64_t(std::max(1, std::min(o.test_sequences, o.frames)));
+      if (seed >= o.seed && seed < test_end) seed = test_end;  // never a test sequence
       const int frames = o.train_frames / sequences + (k < o.train_frames % sequences ? 1 : 0);
       std::vector<SynthHand> part = RenderHands(o, seed, frames, g, &skipped_train, o.train_stride, false);
       train.insert(train.end(), std::make_move_iterator(part.begin()), std::make_move_iterator(part.end()));
@@ -829,6 +848,9 @@ void RunTips(const TipOptions& o, const GlobalOptions& g) {
   }
   if (o.json) {
     nlohmann::ordered_json j;
+    j["frames"] = o.frames;
+    j["test_sequences"] = std::max(1, std::min(o.test_sequences, o.frames));
+    j["seed"] = o.seed;
     j["hands"] = hands.size();
     j["skipped"] = skipped;
     j["tip_precision"] = precision;
@@ -840,10 +862,10 @@ void RunTips(const TipOptions& o, const GlobalOptions& g) {
     std::cout << j.dump(2) << "\n";
     return;
   }
-  std::printf("synthetic fingertips (%s, %d frames, seed %llu, %s pose %.2f..%.2f m, Kinect v2 noise): %zu hands, %d skipped "
-              "(in transition or not described)\n",
-              ToString(params.fingers.method).c_str(), o.frames, (unsigned long long)o.seed, o.pose.c_str(), o.min_depth_m,
-              o.max_depth_m, hands.size(), skipped);
+  std::printf("synthetic fingertips (%s, %d frames of %d sequences from seed %llu, %s pose %.2f..%.2f m, Kinect v2 noise): "
+              "%zu hands, %d skipped (in transition or not described)\n",
+              ToString(params.fingers.method).c_str(), o.frames, std::max(1, std::min(o.test_sequences, o.frames)),
+              (unsigned long long)o.seed, o.pose.c_str(), o.min_depth_m, o.max_depth_m, hands.size(), skipped);
   std::printf("tips: TP %lld FP %lld FN %lld  precision %.4f recall %.4f (within %.0f mm)\n", (long long)tp, (long long)fp,
               (long long)fn, precision, recall, o.tolerance_m * 1000);
   std::printf("finger count accuracy %.4f;", count_acc);
@@ -929,17 +951,22 @@ void AddGestureCommands(CLI::App& app, const GlobalOptions& g) {
         "masks: tip precision / recall (a tip within --tolerance of an extended, visible ground-truth tip), count "
         "accuracy, and the accuracy of a classifier trained on a disjoint synthetic sequence.");
     cmd->add_option("--frames", o->frames, "Evaluation frames")->capture_default_str();
+    cmd->add_option("--test-sequences", o->test_sequences,
+                    "The evaluation frames come from this many sequences (seeds --seed, +1, ...), each drawing one hand "
+                    "pose; 1 = one sequence, one pose (the measure before 2026-12-22)")
+        ->check(CLI::Range(1, 100000))
+        ->capture_default_str();
     cmd->add_option("--train-frames", o->train_frames,
                     "Rendered frames of the gesture training set in total; 0 = no gestures")
         ->capture_default_str();
     cmd->add_option("--train-sequences", o->train_sequences,
-                    "Training frames come from this many sequences (seeds --train-seed, +1, ...; never --seed): "
+                    "Training frames come from this many sequences (seeds --train-seed, +1, ...; never a test sequence): "
                     "each sequence draws one hand pose")
         ->capture_default_str();
     cmd->add_option("--train-stride", o->train_stride, "Training: every this many frames of each sequence")
         ->check(CLI::Range(1, 1000))
         ->capture_default_str();
-    cmd->add_option("--seed", o->seed, "Sequence seed")->capture_default_str();
+    cmd->add_option("--seed", o->seed, "First evaluation sequence seed")->capture_default_str();
     cmd->add_option("--train-seed", o->train_seed, "First training sequence seed; 0 = seed + 1000003")->capture_default_str();
     cmd->add_option("--pose", o->pose, "free (hand anywhere in the depth range) or person")->capture_default_str();
     cmd->add_option("--min-depth", o->min_depth_m, "free: nearest hand depth, m")->capture_default_str();
