@@ -690,10 +690,13 @@ std::vector<SynthHand> RenderHands(const TipOptions& o, uint64_t seed, int frame
   return out;
 }
 
-// The evaluation hands: o.frames consecutive frames split over o.test_sequences sequences, seeds
+// How many test sequences there are: o.test_sequences, at most one per frame.
+int TestSequences(const TipOptions& o) { return std::max(1, std::min(o.test_sequences, o.frames)); }
+
+// The evaluation hands: o.frames consecutive frames split over TestSequences(o) sequences, seeds
 // o.seed, o.seed + 1, ... (one sequence draws one hand pose; one sequence alone is one pose).
 std::vector<SynthHand> RenderTestHands(const TipOptions& o, const GlobalOptions& g, int* skipped) {
-  const int sequences = std::max(1, std::min(o.test_sequences, o.frames));
+  const int sequences = TestSequences(o);
   if (sequences == 1) return RenderHands(o, o.seed, o.frames, g, skipped);
   std::vector<SynthHand> out;
   Progress p("rendering test sequences", sequences, !g.quiet);
@@ -812,8 +815,8 @@ void RunTips(const TipOptions& o, const GlobalOptions& g) {
     const int sequences = std::max(1, std::min(o.train_sequences, o.train_frames));
     Progress p("rendering training sequences", sequences, !g.quiet);
     uint64_t seed = base;
+    const uint64_t test_end = o.seed + uint64_t(TestSequences(o));
     for (int k = 0; k < sequences; ++k, ++seed) {
-      const uint64_t test_end = o.seed + uint64_t(std::max(1, std::min(o.test_sequences, o.frames)));
       if (seed >= o.seed && seed < test_end) seed = test_end;  // never a test sequence
       const int frames = o.train_frames / sequences + (k < o.train_frames % sequences ? 1 : 0);
       std::vector<SynthHand> part = RenderHands(o, seed, frames, g, &skipped_train, o.train_stride, false);
@@ -849,7 +852,7 @@ void RunTips(const TipOptions& o, const GlobalOptions& g) {
   if (o.json) {
     nlohmann::ordered_json j;
     j["frames"] = o.frames;
-    j["test_sequences"] = std::max(1, std::min(o.test_sequences, o.frames));
+    j["test_sequences"] = TestSequences(o);
     j["seed"] = o.seed;
     j["hands"] = hands.size();
     j["skipped"] = skipped;
@@ -864,7 +867,7 @@ void RunTips(const TipOptions& o, const GlobalOptions& g) {
   }
   std::printf("synthetic fingertips (%s, %d frames of %d sequences from seed %llu, %s pose %.2f..%.2f m, Kinect v2 noise): "
               "%zu hands, %d skipped (in transition or not described)\n",
-              ToString(params.fingers.method).c_str(), o.frames, std::max(1, std::min(o.test_sequences, o.frames)),
+              ToString(params.fingers.method).c_str(), o.frames, TestSequences(o),
               (unsigned long long)o.seed, o.pose.c_str(), o.min_depth_m, o.max_depth_m, hands.size(), skipped);
   std::printf("tips: TP %lld FP %lld FN %lld  precision %.4f recall %.4f (within %.0f mm)\n", (long long)tp, (long long)fp,
               (long long)fn, precision, recall, o.tolerance_m * 1000);

@@ -596,8 +596,8 @@ class Segmentation {
     // The sphere must hold the palm (SphereParams::hold_palm): when it ends in the palm, the hand is
     // cut out again from a sphere moved towards the palm centre. The first cut stands when the second
     // finds no hand, or one that is not the same hand held whole (its mask misses the first palm centre).
-    // The reach is measured from the centre of the sphere the hand was cut from: after the move away
-    // from the arm that is not the candidate.
+    // The reach is measured from the centre of the sphere the hand was cut from, which after the
+    // move away from the arm is not the candidate.
     if (const auto held = TowardsPalm(centre, *h)) {
       Region again = RegionAround(*held);
       Region rough_again;
@@ -613,8 +613,8 @@ class Segmentation {
 
   // The sphere's centre moved so that it holds the palm disc out to the fixed wrist cut
   // (SphereParams::hold_palm; sphere methods, metric depth, person-sized layers), or nullopt when it
-  // does already. With c the candidate, p the palm centre, r the palm radius and R the sphere's
-  // radius, the disc reaches |p - c| + k r from c (k = HandShapeParams::wrist_cut_palm_radii). When
+  // does already. With c the sphere's centre (the candidate, or where the move away from the arm put
+  // it), p the palm centre, r the palm radius and R the sphere's radius, the disc reaches |p - c| + k r from c (k = HandShapeParams::wrist_cut_palm_radii). When
   // that exceeds R by more than SphereParams::hold_palm_min_m, the centre moves from c towards p by
   // the shortfall, to the hand's pixel nearest that point in the image. Moving it all the way to p
   // takes in more forearm than the wrist cut removes (mean IoU 0.852 -> 0.840 on the two-hand set,
