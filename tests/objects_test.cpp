@@ -37,6 +37,7 @@ struct TestScene {
   cv::Mat forearm_mask;   // 255 = forearm pixels
   cv::Mat wall_mask;
   cv::Mat table_mask;
+  cv::Mat body_mask;
   HandObservation hand;
   cv::Point3d object_center_m{0, 0, 0};
   Scene scene;  // what was rendered (primitive 0 the wall, 1 the fist)
@@ -51,6 +52,7 @@ struct SceneOptions {
   double roll_deg = 0;        // the object rolled in the image plane about its centre
   double depth_m = 1.5;       // the fist's front
   double object_dx_m = 0.08;  // the object's centre beside the fist's centre
+  double body_gap_m = 0;      // > 0: a body (a wide box) this far behind the object's centre
 };
 
 TestScene MakeScene(const SceneOptions& o) {
@@ -60,7 +62,7 @@ TestScene MakeScene(const SceneOptions& o) {
   const double hy = o.table ? 0.30 : 0.0;  // on a table the hand is lower in the image
   s.primitives.push_back(Primitive::Plane({0, 0, z + 1.5}, {0, 0, -1}));  // 0: wall
   s.primitives.push_back(Primitive::Box({0, hy, z + 0.03}, cv::Matx33d::eye(), {0.045, 0.05, 0.03}).WithLabels(1, 1));
-  int object = -1, forearm = -1, table = -1;
+  int object = -1, forearm = -1, table = -1, body = -1;
   if (o.forearm) {
     forearm = static_cast<int>(s.primitives.size());
     s.primitives.push_back(Primitive::Capsule({0, hy + 0.06, z + 0.04}, {0, hy + 0.32, z + 0.12}, 0.03).WithLabels(2, 1));
@@ -80,6 +82,11 @@ TestScene MakeScene(const SceneOptions& o) {
                                             rot, {0.035, 0.075, 0.03}));
     }
   }
+  if (o.body_gap_m > 0) {
+    body = static_cast<int>(s.primitives.size());
+    const double front = t.object_center_m.z + o.body_gap_m;
+    s.primitives.push_back(Primitive::Box({0.05, hy + 0.1, front + 0.05}, cv::Matx33d::eye(), {0.35, 0.4, 0.05}));
+  }
   if (o.table) {
     table = static_cast<int>(s.primitives.size());
     s.primitives.push_back(Primitive::Box({0, hy + 0.05 + 0.01, z + 0.3}, cv::Matx33d::eye(), {0.6, 0.01, 0.5}));
@@ -90,6 +97,7 @@ TestScene MakeScene(const SceneOptions& o) {
   t.forearm_mask = v.primitive == forearm;
   t.wall_mask = v.primitive == 0;
   t.table_mask = v.primitive == table;
+  t.body_mask = v.primitive == body;
   const cv::Mat hand_mask = v.primitive == 1;
   HandObservation& h = t.hand;
   h.id = 1;
@@ -191,6 +199,34 @@ TEST(Objects, SupportingPlaneIsNotAnObject) {
   EXPECT_FALSE(d.has_value());
 }
 
+TEST(Objects, ObjectPressedAgainstTheBodyIsKeptByTheStricterStep) {
+  // A cup 2.5 cm in front of the shirt: the depth steps from its silhouette edge to the body are within
+  // the default growing step, so at that step cup and body are one component reaching far from the
+  // palm, and much of the cup goes with it as "the arm"; the stricter step (2 cm) separates them.
+  const TestScene t = MakeScene({.cylinder = true, .forearm = false, .depth_m = 1.2, .body_gap_m = 0.025});
+  ASSERT_GT(cv::countNonZero(t.body_mask), 10000);
+  const ObjectSegmentParams defaults;
+  ASSERT_GT(defaults.strict_grow_step_m, 0) << "on by default";
+  ObjectSegmentParams off = defaults;
+  off.strict_grow_step_m = 0;
+  const auto with = SegmentHeldObject(Ctx(t), t.hand, defaults);
+  const auto without = SegmentHeldObject(Ctx(t), t.hand, off);
+  ASSERT_TRUE(with.has_value());
+  const cv::Mat full = FullMask(*with, t.depth.size());
+  EXPECT_GE(IoU(full, t.object_mask), 0.8);
+  EXPECT_LT(cv::countNonZero(full & t.body_mask), 0.05 * with->area_px) << "the body stays out";
+  const double iou_without = without ? IoU(FullMask(*without, t.depth.size()), t.object_mask) : 0.0;
+  EXPECT_LT(iou_without, IoU(full, t.object_mask) - 0.25)
+      << "at the default step alone much of the cup goes with the body (IoU " << iou_without << ")";
+  // Without a body behind, the stricter pass changes nothing (no arm removed, or the larger result kept).
+  const TestScene free = MakeScene({.cylinder = true, .depth_m = 1.2});
+  const auto a = SegmentHeldObject(Ctx(free), free.hand, defaults), b = SegmentHeldObject(Ctx(free), free.hand, off);
+  ASSERT_TRUE(a && b);
+  EXPECT_EQ(cv::countNonZero(FullMask(*a, free.depth.size()) != FullMask(*b, free.depth.size())), 0);
+  off.strict_grow_step_m = 0.05;  // not stricter than grow_step_m
+  EXPECT_FALSE(off.Validate().empty());
+}
+
 TEST(Objects, CylinderCentreAndDistanceWithinOneCentimetre) {
   for (const double z : {1.2, 2.0, 2.8}) {
     const TestScene t = MakeScene({.cylinder = true, .depth_m = z});
@@ -224,7 +260,7 @@ TEST(Objects, FeaturesHaveFixedLengthAndAreRotationNormalised) {
     return f;
   };
   const size_t scalars = static_cast<size_t>(p.ScalarCount());
-  ASSERT_EQ(scalars, 13u);  // 6 metric + 7 shape
+  ASSERT_EQ(scalars, 15u);  // 6 metric + 7 shape + 2 colour match
   auto dist = [&](const std::vector<float>& a, const std::vector<float>& b) {
     double s = 0;
     for (size_t i = 0; i + scalars < a.size(); ++i) s += (a[i] - b[i]) * (a[i] - b[i]);  // HOG part
@@ -238,7 +274,7 @@ TEST(Objects, FeaturesHaveFixedLengthAndAreRotationNormalised) {
   const auto other = features(0, p, true);
   EXPECT_LT(dist(up, rolled), dist(up, other)) << "a rolled box is nearer to the box than a flat disc is";
   // The metric part does not depend on the roll either.
-  EXPECT_NEAR(up[static_cast<size_t>(n - 13)], rolled[static_cast<size_t>(n - 13)], 0.012);
+  EXPECT_NEAR(up[static_cast<size_t>(n) - scalars], rolled[static_cast<size_t>(n) - scalars], 0.012);
 }
 
 // The shape values (the last 7): solidity, holes, deepest concavity, plane RMS (m), plane RMS over
@@ -247,8 +283,10 @@ std::vector<float> ShapePart(const TestScene& t, const cv::Mat& mask) {
   const auto d = ObjectFromMask(Ctx(t), mask, 1);
   EXPECT_TRUE(d.has_value());
   if (!d) return {};
-  const std::vector<float> f = ObjectFeatures(Ctx(t), *d, ObjectFeatureParams{});
-  return {f.end() - 7, f.end()};
+  const ObjectFeatureParams fp;
+  const std::vector<float> f = ObjectFeatures(Ctx(t), *d, fp);
+  const auto shape = f.end() - fp.ScalarCount() + 6;  // after the 6 metric values
+  return {shape, shape + 7};
 }
 
 // The colour cameras of the colour-context tests (no image yet): the depth camera itself, or the
@@ -263,16 +301,21 @@ ColorView FinerAndBeside(const CameraIntrinsics& k) {
   return c;
 }
 
+// The colours of a colour-context scene (BGR albedos).
+struct SceneColors {
+  cv::Vec3f wall{0.8f, 0.8f, 0.8f}, object{0.2f, 0.2f, 0.25f}, handle{0.1f, 0.1f, 0.1f};
+};
+
 // The scene seen by `cam`: a light wall, a skin-coloured fist, a dark object; `handle` adds a dark
 // bar right of the object to the colour view only (a part the depth sensor does not see).
-ColorView Seen(const TestScene& t, ColorView cam, bool handle) {
+ColorView Seen(const TestScene& t, ColorView cam, bool handle, const SceneColors& colors = {}) {
   Scene s = t.scene;
-  s.primitives[0].albedo_bgr = {0.8f, 0.8f, 0.8f};
+  s.primitives[0].albedo_bgr = colors.wall;
   s.primitives[1].albedo_bgr = {0.45f, 0.55f, 0.8f};
-  for (size_t i = 2; i < s.primitives.size(); ++i) s.primitives[i].albedo_bgr = {0.2f, 0.2f, 0.25f};
+  for (size_t i = 2; i < s.primitives.size(); ++i) s.primitives[i].albedo_bgr = colors.object;
   if (handle) {
     const cv::Vec3d c(t.object_center_m.x + 0.035 + 0.015, t.object_center_m.y, t.object_center_m.z);
-    s.primitives.push_back(Primitive::Box(c, cv::Matx33d::eye(), {0.015, 0.035, 0.006}).WithAlbedo({0.1f, 0.1f, 0.1f}));
+    s.primitives.push_back(Primitive::Box(c, cv::Matx33d::eye(), {0.015, 0.035, 0.006}).WithAlbedo(colors.handle));
   }
   const Scene seen = TransformScene(s, cam.depth_to_color);
   cam.image = ShadeColor(seen, RasterizeScene(seen, cam.intrinsics), cam.intrinsics);
@@ -281,8 +324,9 @@ ColorView Seen(const TestScene& t, ColorView cam, bool handle) {
 
 TEST(Objects, ColorChannelSeesPartsWithoutDepthAndIsRegisteredThroughTheCalibration) {
   const TestScene t = MakeScene({.forearm = false, .depth_m = 1.2});
-  const ObjectFeatureParams fp;
+  ObjectFeatureParams fp;
   ASSERT_TRUE(fp.color_channel) << "on by default";
+  fp.color_match_channel = false;  // its own test below
   const size_t hog = static_cast<size_t>((fp.Length() - fp.ScalarCount()) / 4);  // mask, depth, normal, colour
   const size_t color_begin = 3 * hog, color_end = 4 * hog;
   auto features = [&](const ColorView& color) {
@@ -330,6 +374,62 @@ TEST(Objects, ColorChannelSeesPartsWithoutDepthAndIsRegisteredThroughTheCalibrat
   away.depth_to_color.translation_m = {5.0, 0, 0};
   const std::vector<float> outside = features(away);
   for (size_t i = color_begin; i < color_end; ++i) ASSERT_EQ(outside[i], 0.f);
+}
+
+TEST(Objects, ColorMatchSeesAHandleOfTheObjectsColourAgainstABackgroundOfTheSameGrey) {
+  // A red object and its handle (colour only, right of the object: away from the hand) before a
+  // greenish wall of the same grey level: the grey channel barely sees the handle, the likeness to
+  // the object's colour does, and the object-coloured share grows on the side away from the hand.
+  const TestScene t = MakeScene({.forearm = false, .depth_m = 1.2});
+  const ObjectFeatureParams fp;
+  ASSERT_TRUE(fp.color_match_channel) << "on by default";
+  const size_t hog = static_cast<size_t>((fp.Length() - fp.ScalarCount()) / 5);  // + colour, colour match
+  ASSERT_EQ(fp.Length(), static_cast<int>(5 * hog) + fp.ScalarCount());
+  const SceneColors same_grey{.wall = {0.3f, 0.5f, 0.28f}, .object = {0.2f, 0.25f, 0.8f}, .handle = {0.2f, 0.25f, 0.8f}};
+  const auto grey = [](const cv::Vec3f& c) { return 0.114 * c[0] + 0.587 * c[1] + 0.299 * c[2]; };
+  ASSERT_NEAR(grey(same_grey.wall), grey(same_grey.object), 0.01);
+  auto features = [&](bool handle) {
+    ObjectContext ctx = Ctx(t);
+    ctx.color = Seen(t, FinerAndBeside(t.k), handle, same_grey);
+    // Sensor noise (the same in both views): HOG's block normalisation would otherwise turn an edge
+    // of a grey level or two into a full-strength gradient.
+    cv::Mat noise(ctx.color.image.size(), CV_16SC3);
+    cv::RNG rng(7);
+    rng.fill(noise, cv::RNG::NORMAL, 0, 4);
+    cv::Mat noisy;
+    ctx.color.image.convertTo(noisy, CV_16SC3);
+    noisy += noise;
+    noisy.convertTo(ctx.color.image, CV_8UC3);
+    auto d = ObjectFromMask(ctx, t.object_mask, 1);
+    EXPECT_TRUE(d.has_value());
+    d->hand_px = t.hand.palm_center_px;
+    return ObjectFeatures(ctx, *d, fp);
+  };
+  auto dist = [](const std::vector<float>& a, const std::vector<float>& b, size_t begin, size_t end) {
+    double s = 0;
+    for (size_t i = begin; i < end; ++i) s += (a[i] - b[i]) * (a[i] - b[i]);
+    return std::sqrt(s);
+  };
+  const std::vector<float> plain = features(false), handle = features(true);
+  const double in_grey = dist(plain, handle, 3 * hog, 4 * hog), in_match = dist(plain, handle, 4 * hog, 5 * hog);
+  EXPECT_GT(in_match, 0.5) << "the handle shows in the likeness to the object's colour";
+  EXPECT_GT(in_match, 2 * in_grey) << "more than in grey (" << in_match << " vs " << in_grey << ")";
+  const size_t away = plain.size() - 2, near = plain.size() - 1;  // the last two values
+  EXPECT_LT(plain[away], 0.05) << "the wall is not the object's colour";
+  EXPECT_GT(handle[away], plain[away] + 0.08) << "the handle's share beside the region, away from the hand";
+  EXPECT_LT(std::abs(handle[near] - plain[near]), 0.03) << "nothing changed on the hand's side";
+
+  // Without colour: blank; without the colour channel the match channel is refused.
+  const std::vector<float> none = ObjectFeatures(Ctx(t), *ObjectFromMask(Ctx(t), t.object_mask, 1), fp);
+  for (size_t i = 4 * hog; i < 5 * hog; ++i) ASSERT_EQ(none[i], 0.f);
+  EXPECT_EQ(none[away], 0.f);
+  ObjectFeatureParams no_color = fp;
+  no_color.color_channel = false;
+  EXPECT_FALSE(no_color.Validate().empty());
+  no_color.color_match_channel = false;
+  EXPECT_TRUE(no_color.Validate().empty());
+  EXPECT_EQ(no_color.Length(), static_cast<int>(3 * hog) + no_color.ScalarCount());
+  EXPECT_EQ(no_color.ScalarCount(), 13);
 }
 
 TEST(Objects, ShapeFeaturesSeeHolesConcavitiesAndCurvature) {
@@ -513,8 +613,10 @@ TEST(Objects, ModelFilesWithoutTheNewerFieldsLoadWithThemOff) {
   fp.shape = false;
   fp.mirror = false;
   fp.color_channel = false;
+  fp.color_match_channel = false;
   ObjectSegmentParams sp;
   sp.attach_gap_px = 0;
+  sp.strict_grow_step_m = 0;
   std::vector<std::vector<float>> x;
   std::vector<std::string> y;
   Clusters(fp.Length(), 10, 1, x, y);
@@ -524,17 +626,20 @@ TEST(Objects, ModelFilesWithoutTheNewerFieldsLoadWithThemOff) {
   int dropped = 0;
   while (std::getline(in, line)) {
     const bool newer = line.find("shape:") != std::string::npos || line.find("mirror:") != std::string::npos ||
-                       line.find("attach_") != std::string::npos || line.find("color_c") != std::string::npos;
+                       line.find("attach_") != std::string::npos || line.find("color_c") != std::string::npos ||
+                       line.find("color_match") != std::string::npos || line.find("strict_grow") != std::string::npos;
     dropped += newer;
     if (!newer) old_text += line + "\n";
   }
-  ASSERT_EQ(dropped, 7);
+  ASSERT_EQ(dropped, 9);
   std::ofstream(dir / "old.yml") << old_text;
   const ObjectModel m = LoadObjectModel(dir / "old.yml");
   EXPECT_FALSE(m.features.shape);
   EXPECT_FALSE(m.features.mirror);
   EXPECT_FALSE(m.features.color_channel);
+  EXPECT_FALSE(m.features.color_match_channel);
   EXPECT_EQ(m.segment.attach_gap_px, 0);
+  EXPECT_EQ(m.segment.strict_grow_step_m, 0);
   EXPECT_EQ(m.features.Length(), fp.Length());
 }
 
@@ -546,7 +651,7 @@ TEST(Objects, ScalarWeightDividesTheStoredScaleOfTheMetricAndShapeValues) {
   const ObjectModel one = TrainObjectClassifier(x, y, fp, {}, {.scalar_weight = 1});
   const ObjectModel ten = TrainObjectClassifier(x, y, fp, {}, {.scalar_weight = 10});
   const int first = fp.Length() - fp.ScalarCount();
-  ASSERT_EQ(fp.ScalarCount(), 13);
+  ASSERT_EQ(fp.ScalarCount(), 15);
   for (int j = 0; j < fp.Length(); ++j) {
     const float expected = j >= first ? one.feature_scale[static_cast<size_t>(j)] / 10 : one.feature_scale[static_cast<size_t>(j)];
     EXPECT_FLOAT_EQ(ten.feature_scale[static_cast<size_t>(j)], expected) << j;

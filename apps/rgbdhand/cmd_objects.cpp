@@ -189,6 +189,7 @@ struct TrainOptions {
   double min_overlap = 0.5;
   bool edges = false;
   bool color = true;
+  bool color_match = true;
   double color_context = ObjectFeatureParams{}.color_context;
   int color_window = ObjectFeatureParams{}.color_window_px;
   std::string dump;  // folder for pictures of each frame's detections (debugging)
@@ -325,6 +326,7 @@ void RunTrain(const TrainOptions& o, const GlobalOptions& g) {
   ObjectFeatureParams fp;
   fp.edge_channel = o.edges;
   fp.color_channel = o.color;
+  fp.color_match_channel = o.color && o.color_match;
   fp.color_context = o.color_context;
   fp.color_window_px = o.color_window;
   // A manifest's masks come without their hand, so its crops cannot be mirrored to put the hand on
@@ -422,7 +424,8 @@ void RunEval(const EvalOptions& o, const GlobalOptions& g) {
       if (best.count(gi)) continue;
       const ObjectGroundTruth& t = f.truth.objects[static_cast<size_t>(gi)];
       per_object.push_back({{"frame", i}, {"object", t.id}, {"hand_id", t.hand_id}, {"label", ToString(t.category)},
-                            {"visible_px", t.mask_area_px}, {"distance_m", t.distance_m}, {"detected", false}});
+                            {"visible_px", t.mask_area_px}, {"distance_m", t.distance_m},
+                            {"size_m", {t.size_m[0], t.size_m[1], t.size_m[2]}}, {"detected", false}});
     }
     for (const auto& [gi, b] : best) {
       const ObjectGroundTruth& t = f.truth.objects[static_cast<size_t>(gi)];
@@ -438,7 +441,8 @@ void RunEval(const EvalOptions& o, const GlobalOptions& g) {
       const double free_d = std::sqrt(d.surface_center_m.dot(d.surface_center_m)) + free_push;
       dist_err_free[static_cast<size_t>(bin)].push_back(std::abs(free_d - t.distance_m));
       per_object.push_back({{"frame", i}, {"object", t.id}, {"hand_id", t.hand_id}, {"label", truth},
-                            {"visible_px", t.mask_area_px}, {"distance_m", t.distance_m}, {"detected", true},
+                            {"visible_px", t.mask_area_px}, {"distance_m", t.distance_m},
+                            {"size_m", {t.size_m[0], t.size_m[1], t.size_m[2]}}, {"detected", true},
                             {"predicted", d.category}, {"confidence", d.confidence}, {"iou", iou.back()},
                             {"distance_error_m", std::abs(d.distance_m - t.distance_m)}});
     }
@@ -550,6 +554,10 @@ void AddObjectCommands(CLI::App& app, const GlobalOptions& g) {
                   "HOG of the colour frame's grey level around the object, through the calibration (on by "
                   "default; sees parts without depth, such as a mug's handle; frames without colour get a blank "
                   "channel)");
+    cmd->add_flag("--color-match,!--no-color-match", o->color_match,
+                  "With --color: also HOG of the colour crop's likeness to the object's own colour, and the "
+                  "object-coloured share beyond the region on each side (on by default; a handle without depth "
+                  "against a background of similar grey)");
     cmd->add_option("--color-context", o->color_context, "The colour crop's side over the object crop's")
         ->check(CLI::Range(1.0, 3.0))
         ->capture_default_str();

@@ -47,6 +47,11 @@ struct ObjectSegmentParams {
   double search_radius_m = 0.25;  ///< Region of interest: this far from the palm centre (3D); (0.05, 2].
   double grow_step_m = 0.04;      ///< Depth continuity: a 4-neighbour joins when its depth step is
                                   ///< below this; (0, 0.2].
+  /// When the arm removal (below) took more than half of the grown region, the region is grown
+  /// again from the same seeds with this stricter step, its arms removed likewise, and the larger of
+  /// the two results kept: an object pressed against the body, or lying along the forearm, is one component
+  /// with it at grow_step_m and would be removed with it. 0 = off; else (0, grow_step_m).
+  double strict_grow_step_m = 0.02;
   double touch_step_m = 0.05;     ///< A seed (a pixel next to the hand) is this close in depth to its
                                   ///< hand neighbour; (0, 0.5].
   int touch_gap_px = 4;           ///< Seeds may be this far from the hand (edge holes of ToF sensors
@@ -108,6 +113,12 @@ struct ObjectFeatureParams {
   bool color_channel = true;
   double color_context = 1.25;  ///< The colour crop's side over the region crop's; [1, 3].
   int color_window_px = 0;  ///< The colour crop's window; 0 = window_px; else like window_px.
+  /// HOG of the colour crop's likeness to the object's own colour (the median colour under the
+  /// region's mask, by chromaticity and brightness), plus two values: the share of object-coloured
+  /// crop pixels outside the region on the side away from the hand and on the hand's side. A
+  /// handle without depth is object-coloured wherever the background's contrast in grey is low.
+  /// Needs color_channel's window (blank without ctx.color).
+  bool color_match_channel = true;
   bool metric = true;         ///< Width, height, depth extent, area in metres (scale cues).
   bool mirror = true;         ///< Mirror the crop so that the holding hand is on its left.
   bool shape = true;          ///< Silhouette and surface shape: solidity, holes, the deepest
@@ -133,6 +144,7 @@ template <class P, class F>
 void ForEachField(P& p, F&& f) {
   f("search_radius_m", p.search_radius_m);
   f("grow_step_m", p.grow_step_m);
+  f("strict_grow_step_m", p.strict_grow_step_m);
   f("touch_step_m", p.touch_step_m);
   f("touch_gap_px", p.touch_gap_px);
   f("max_behind_palm_m", p.max_behind_palm_m);
@@ -170,6 +182,7 @@ void ForEachField(P& p, F&& f) {
   f("color_channel", p.color_channel);
   f("color_context", p.color_context);
   f("color_window_px", p.color_window_px);
+  f("color_match_channel", p.color_match_channel);
   f("metric", p.metric);
   f("shape", p.shape);
   f("mirror", p.mirror);

@@ -124,8 +124,10 @@ ObjectModel LoadObjectModel(const std::filesystem::path& path) {
     features.shape = false;
     features.mirror = false;
     features.color_channel = false;
+    features.color_match_channel = false;
     ObjectSegmentParams segment;
     segment.attach_gap_px = 0;
+    segment.strict_grow_step_m = 0;
     m.features = ReadParams(fs["features"], features);
     m.segment = ReadParams(fs["segment"], segment);
     cv::Mat mean, scale;

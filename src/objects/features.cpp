@@ -56,7 +56,7 @@ int HogLength(const ObjectFeatureParams& p) { return HogLength(p.window_px, p.ce
 int ColorWindow(const ObjectFeatureParams& p) { return p.color_window_px > 0 ? p.color_window_px : p.window_px; }
 
 int ColorHogLength(const ObjectFeatureParams& p) {
-  return p.color_channel ? HogLength(ColorWindow(p), p.cell_px, p.bins) : 0;
+  return p.color_channel ? (1 + int(p.color_match_channel)) * HogLength(ColorWindow(p), p.cell_px, p.bins) : 0;
 }
 
 int ChannelCount(const ObjectFeatureParams& p) {
@@ -72,7 +72,7 @@ int ChannelCount(const ObjectFeatureParams& p) {
 /// window does not alias. Returns false (window untouched) when the crop falls outside the colour
 /// image.
 bool ColorContextWindow(const ObjectContext& ctx, const cv::Mat& m, int window_px, cv::Point box_tl, double z_m,
-                        double context, int color_px, cv::Mat& out) {
+                        double context, int color_px, cv::Mat& out, cv::Mat* bgr_out) {
   cv::Mat from_window;  // depth channels' window -> bbox-local depth pixels
   cv::invertAffineTransform(m, from_window);
   const cv::Matx23d inv(from_window);
@@ -101,13 +101,18 @@ bool ColorContextWindow(const ObjectContext& ctx, const cv::Mat& m, int window_p
   cv::Mat a = cv::getAffineTransform(win_pts, col_pts);  // window -> colour pixels
   a.at<double>(0, 2) -= roi.x;
   a.at<double>(1, 2) -= roi.y;
-  thread_local cv::Mat gray, reduced;
+  thread_local cv::Mat gray, reduced, reduced_bgr;
   cv::cvtColor(ctx.color.image(roi), gray, cv::COLOR_BGR2GRAY);
   const cv::Mat* src = &gray;
+  cv::Mat bgr_roi = ctx.color.image(roi);
   const double step = std::sqrt(std::abs(cv::determinant(a.colRange(0, 2))));  // colour px per window px
   if (step > 1.25) {
     const cv::Size small(std::max(2, int(std::lround(roi.width / step))), std::max(2, int(std::lround(roi.height / step))));
     cv::resize(gray, reduced, small, 0, 0, cv::INTER_AREA);
+    if (bgr_out) {
+      cv::resize(bgr_roi, reduced_bgr, small, 0, 0, cv::INTER_AREA);
+      bgr_roi = reduced_bgr;
+    }
     const double sx = double(small.width) / roi.width, sy = double(small.height) / roi.height;
     a.row(0) *= sx;
     a.row(1) *= sy;
@@ -118,7 +123,68 @@ bool ColorContextWindow(const ObjectContext& ctx, const cv::Mat& m, int window_p
   }
   cv::warpAffine(*src, out, a, cv::Size(color_px, color_px), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
                  cv::BORDER_REPLICATE);
+  if (bgr_out)
+    cv::warpAffine(bgr_roi, *bgr_out, a, cv::Size(color_px, color_px), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
+                   cv::BORDER_REPLICATE);
   return true;
+}
+
+/// The colour-match channel (ObjectFeatureParams::color_match_channel): `bgr`, the colour-context
+/// window, as the likeness of each pixel to the object's own colour, and kColorMatchValues values.
+/// `mask` is the region's mask in the same window. The object's colour is the per-channel median
+/// under the mask eroded by a pixel (registration slack). Likeness: the synthetic and real shading
+/// of a surface scales its colour, so chromaticity (r, g over R + G + B, damped for dark pixels)
+/// carries the most weight and log brightness a little: exp(-d_chroma^2 / (2 0.04^2) - d_log^2 /
+/// (2 0.5^2)), 0..255. The values: the object-coloured weight outside the mask (dilated by a
+/// pixel) in the window's right half (away from the hand once the crop is mirrored) and in its left
+/// half, each over the mask's area.
+constexpr int kColorMatchValues = 2;
+void ColorMatch(const cv::Mat& bgr, const cv::Mat& mask, cv::Mat& out, float values[kColorMatchValues]) {
+  values[0] = values[1] = 0;
+  out.create(bgr.size(), CV_8UC1);
+  out.setTo(0);
+  thread_local cv::Mat inner, outer;
+  cv::erode(mask, inner, cv::Mat());
+  if (cv::countNonZero(inner) < 4) inner = mask;
+  int hist[3][256] = {};
+  int n = 0;
+  for (int r = 0; r < bgr.rows; ++r) {
+    const cv::Vec3b* c = bgr.ptr<cv::Vec3b>(r);
+    const uint8_t* m = inner.ptr<uint8_t>(r);
+    for (int x = 0; x < bgr.cols; ++x) {
+      if (!m[x]) continue;
+      ++n;
+      for (int ch = 0; ch < 3; ++ch) ++hist[ch][c[x][ch]];
+    }
+  }
+  if (n == 0) return;
+  double ref[3];
+  for (int ch = 0; ch < 3; ++ch) {
+    int acc = 0, v = 0;
+    while (v < 255 && (acc += hist[ch][v]) * 2 < n) ++v;
+    ref[ch] = v;
+  }
+  constexpr double kDamp = 30;  // dark pixels' chromaticity is noise
+  const double ref_sum = ref[0] + ref[1] + ref[2] + kDamp;
+  const double ref_b = ref[0] / ref_sum, ref_g = ref[1] / ref_sum, ref_log = std::log(ref_sum);
+  constexpr double kChroma = 1.0 / (2 * 0.04 * 0.04), kLog = 1.0 / (2 * 0.5 * 0.5);
+  cv::dilate(mask, outer, cv::Mat());
+  double right = 0, left = 0;
+  const int half = bgr.cols / 2;
+  for (int r = 0; r < bgr.rows; ++r) {
+    const cv::Vec3b* c = bgr.ptr<cv::Vec3b>(r);
+    const uint8_t* m = outer.ptr<uint8_t>(r);
+    uint8_t* o = out.ptr<uint8_t>(r);
+    for (int x = 0; x < bgr.cols; ++x) {
+      const double sum = double(c[x][0]) + c[x][1] + c[x][2] + kDamp;
+      const double db = c[x][0] / sum - ref_b, dg = c[x][1] / sum - ref_g, dl = std::log(sum) - ref_log;
+      const double like = std::exp(-(db * db + dg * dg) * kChroma - dl * dl * kLog);
+      o[x] = cv::saturate_cast<uint8_t>(255 * like);
+      if (!m[x]) (x >= half ? right : left) += like;
+    }
+  }
+  values[0] = static_cast<float>(right / n);
+  values[1] = static_cast<float>(left / n);
 }
 
 /// Silhouette and surface shape (kShapeFeatures values): solidity, the holes' share of the outline
@@ -240,6 +306,7 @@ std::vector<std::string> ObjectFeatureParams::Validate() const {
   if (!(min_elongation >= 1) || !std::isfinite(min_elongation)) fail("min_elongation must be >= 1", min_elongation);
   if (!(depth_range_m > 0) || !std::isfinite(depth_range_m)) fail("depth_range_m must be > 0", depth_range_m);
   if (!(color_context >= 1 && color_context <= 3)) fail("color_context must be in [1, 3]", color_context);
+  if (color_match_channel && !color_channel) e.push_back("color_match_channel needs color_channel (its window)");
   if (color_window_px != 0 && !(color_window_px >= 16 && color_window_px <= 256 && cell_px >= 2 &&
                                 color_window_px % cell_px == 0))
     fail("color_window_px must be 0 (the window) or a multiple of cell_px in [16, 256]", color_window_px);
@@ -247,7 +314,8 @@ std::vector<std::string> ObjectFeatureParams::Validate() const {
 }
 
 int ObjectFeatureParams::ScalarCount() const {
-  return (metric ? kMetricFeatures : 0) + (shape ? kShapeFeatures : 0);
+  return (metric ? kMetricFeatures : 0) + (shape ? kShapeFeatures : 0) +
+         (color_channel && color_match_channel ? kColorMatchValues : 0);
 }
 
 int ObjectFeatureParams::Length() const {
@@ -403,14 +471,30 @@ std::vector<float> ObjectFeatures(const ObjectContext& ctx, const DetectedObject
     hog.compute(warped, desc);
     out.insert(out.end(), desc.begin(), desc.end());
   }
+  float match_values[kColorMatchValues] = {0, 0};
   if (p.color_channel) {
     const int cw = ColorWindow(p);  // may be finer than the depth channels' (color_window_px)
-    if (!ctx.color.image.empty() &&
-        ColorContextWindow(ctx, M, p.window_px, box.tl(), zm, p.color_context, cw, warped)) {
-      Hog(cw, p.cell_px, p.bins).compute(warped, desc);
+    thread_local cv::Mat bgr, color_mask, match;
+    if (!ctx.color.image.empty() && ColorContextWindow(ctx, M, p.window_px, box.tl(), zm, p.color_context, cw,
+                                                       warped, p.color_match_channel ? &bgr : nullptr)) {
+      cv::HOGDescriptor& color_hog = Hog(cw, p.cell_px, p.bins);
+      color_hog.compute(warped, desc);
       out.insert(out.end(), desc.begin(), desc.end());
+      if (p.color_match_channel) {
+        // The region's mask in the colour window: a colour-window pixel w lies at
+        // c_d + (w - c_c) s in the depth channels' window.
+        const double c_d = 0.5 * (p.window_px - 1), c_c = 0.5 * (cw - 1);
+        const double s = p.color_context * (p.window_px - 1) / double(cw - 1);
+        cv::Mat to_color = M / s;
+        to_color.at<double>(0, 2) += c_c - c_d / s;
+        to_color.at<double>(1, 2) += c_c - c_d / s;
+        cv::warpAffine(mask, color_mask, to_color, cv::Size(cw, cw), cv::INTER_NEAREST, cv::BORDER_CONSTANT, cv::Scalar(0));
+        ColorMatch(bgr, color_mask, match, match_values);
+        color_hog.compute(match, desc);
+        out.insert(out.end(), desc.begin(), desc.end());
+      }
     } else {
-      out.insert(out.end(), static_cast<size_t>(ColorHogLength(p)), 0.f);  // no colour: a blank channel
+      out.insert(out.end(), static_cast<size_t>(ColorHogLength(p)), 0.f);  // no colour: blank channels
     }
   }
   if (p.metric) {
@@ -426,6 +510,7 @@ std::vector<float> ObjectFeatures(const ObjectContext& ctx, const DetectedObject
     out.push_back(static_cast<float>(wm * hm > 0 ? am / (wm * hm) : 0));
   }
   if (p.shape) ShapeFeatures(mask, z, box.tl(), k, out);
+  if (p.color_channel && p.color_match_channel) out.insert(out.end(), match_values, match_values + kColorMatchValues);
   return out;
 }
 

@@ -295,6 +295,12 @@ std::vector<std::string> ObjectSegmentParams::Validate() const {
   std::vector<std::string> e;
   Range(e, "search_radius_m", search_radius_m, 0.05, 2, true);
   Range(e, "grow_step_m", grow_step_m, 0, 0.2, true);
+  if (strict_grow_step_m != 0 && !(strict_grow_step_m > 0 && strict_grow_step_m < grow_step_m)) {
+    std::ostringstream m;
+    m << "strict_grow_step_m must be 0 (off) or in (0, grow_step_m = " << grow_step_m << ") (got "
+      << strict_grow_step_m << ")";
+    e.push_back(m.str());
+  }
   Range(e, "touch_step_m", touch_step_m, 0, 0.5, true);
   Range(e, "max_behind_palm_m", max_behind_palm_m, 0, 10, true);
   Range(e, "max_before_palm_m", max_before_palm_m, 0, 10, true);
@@ -427,7 +433,7 @@ std::optional<DetectedObject> SegmentHeldObject(const ObjectContext& ctx, const 
   }
 
   // Seeds: candidates within touch_gap_px of a hand pixel of similar depth; then 4-connected growing.
-  const double touch_units = p.touch_step_m / unit, step_units = p.grow_step_m / unit;
+  const double touch_units = p.touch_step_m / unit;
   std::vector<int> seeds, queue;
   queue.reserve(static_cast<size_t>(roi.area() / 4));
   const int gap = p.touch_gap_px;
@@ -449,7 +455,7 @@ std::optional<DetectedObject> SegmentHeldObject(const ObjectContext& ctx, const 
     }
   }
   if (seeds.empty()) return std::nullopt;
-  const auto grow = [&] {
+  const auto grow = [&](double step_units) {
     queue.clear();
     for (const int s : seeds) {
       uint8_t& l = label.at<uint8_t>(s / roi.width, s % roi.width);
@@ -470,13 +476,14 @@ std::optional<DetectedObject> SegmentHeldObject(const ObjectContext& ctx, const 
       }
     }
   };
-  grow();
 
   // The arm: components of the grown region outside an inner ball around the palm that reach far
   // from the palm (in 3D, or behind it) are arms (or the body, a table); they are taken out, with the
   // corridor inside the ball that leads to them (the forearm next to the fist), and the region is
-  // grown again without them.
-  if (p.forearm_half_width_m > 0) {
+  // grown again without them. Returns whether anything was taken out.
+  const auto remove_arms = [&](double step_units) {
+    bool any = false;
+    if (p.forearm_half_width_m <= 0) return any;
     const float exit2 = static_cast<float>(std::pow(p.arm_exit_fraction * R, 2));
     const float inner2 = static_cast<float>(std::pow(p.arm_inner_m, 2));
     const float ring2 = static_cast<float>(std::pow(p.arm_inner_m + 0.5 * p.forearm_half_width_m * 2, 2));
@@ -498,7 +505,6 @@ std::optional<DetectedObject> SegmentHeldObject(const ObjectContext& ctx, const 
       }
       std::vector<cv::Point2d> dirs;  // per arm: the mean direction of its pixels just outside the ball
       std::vector<double> sx(static_cast<size_t>(n), 0), sy(static_cast<size_t>(n), 0);
-      bool any = false;
       for (const int q : queue) {
         const int r = q / roi.width, c = q % roi.width;
         const int id = comp.at<int>(r, c);
@@ -531,12 +537,30 @@ std::optional<DetectedObject> SegmentHeldObject(const ObjectContext& ctx, const 
             }
           }
         }
-        grow();
+        grow(step_units);
       }
     }
+    return any;
+  };
+  // The grown region with the default step; when the arm removal took more than half of it, also
+  // with the stricter step, and the larger result is kept: an object pressed against the body or
+  // lying along the forearm is one component with it at the default step (a cylinder's silhouette
+  // edge is its radius behind its front, within a few centimetres of the shirt behind it) and would
+  // go with it. (Run after every removal, the second pass cost 0.08 ms per hand for the same
+  // detections; docs/objects.md.)
+  const cv::Mat seeded = p.strict_grow_step_m > 0 ? label.clone() : cv::Mat();
+  grow(p.grow_step_m / unit);
+  const size_t grown_with_arms = queue.size();
+  if (remove_arms(p.grow_step_m / unit) && p.strict_grow_step_m > 0 && 2 * queue.size() < grown_with_arms) {
+    const int grown = static_cast<int>(queue.size());
+    cv::Mat first = label;
+    label = seeded;
+    grow(p.strict_grow_step_m / unit);
+    remove_arms(p.strict_grow_step_m / unit);
+    if (cv::countNonZero(label == kGrown) <= grown) label = first;
   }
 
-  if (p.attach_gap_px > 0) AttachParts(label, depth_roi, static_cast<int>(queue.size()), p, unit);
+  if (p.attach_gap_px > 0) AttachParts(label, depth_roi, cv::countNonZero(label == kGrown), p, unit);
 
   cv::Mat region = (label == kGrown);
   bool attached = false;
