@@ -133,11 +133,11 @@ bool ColorContextWindow(const ObjectContext& ctx, const cv::Mat& m, int window_p
 /// window, as the likeness of each pixel to the object's own colour, and kColorMatchValues values.
 /// `mask` is the region's mask in the same window. The object's colour is the per-channel median
 /// under the mask eroded by a pixel (registration slack). Likeness: the synthetic and real shading
-/// of a surface scales its colour, so chromaticity (r, g over R + G + B, damped for dark pixels)
+/// of a surface scales its colour, so chromaticity (B, G over B + G + R + 30, damped for dark pixels)
 /// carries the most weight and log brightness a little: exp(-d_chroma^2 / (2 0.04^2) - d_log^2 /
 /// (2 0.5^2)), 0..255. The values: the object-coloured weight outside the mask (dilated by a
 /// pixel) in the window's right half (away from the hand once the crop is mirrored) and in its left
-/// half, each over the mask's area.
+/// half, each over the number of mask pixels the object's colour was taken from.
 constexpr int kColorMatchValues = 2;
 void ColorMatch(const cv::Mat& bgr, const cv::Mat& mask, cv::Mat& out, float values[kColorMatchValues]) {
   values[0] = values[1] = 0;
@@ -145,12 +145,14 @@ void ColorMatch(const cv::Mat& bgr, const cv::Mat& mask, cv::Mat& out, float val
   out.setTo(0);
   thread_local cv::Mat inner, outer;
   cv::erode(mask, inner, cv::Mat());
-  if (cv::countNonZero(inner) < 4) inner = mask;
+  // A region too thin to erode gives its colour from the mask itself (not by assigning the
+  // thread_local, which would then alias the caller's mask on the next call).
+  const cv::Mat& sample = cv::countNonZero(inner) < 4 ? mask : inner;
   int hist[3][256] = {};
   int n = 0;
   for (int r = 0; r < bgr.rows; ++r) {
     const cv::Vec3b* c = bgr.ptr<cv::Vec3b>(r);
-    const uint8_t* m = inner.ptr<uint8_t>(r);
+    const uint8_t* m = sample.ptr<uint8_t>(r);
     for (int x = 0; x < bgr.cols; ++x) {
       if (!m[x]) continue;
       ++n;
