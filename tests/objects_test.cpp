@@ -419,6 +419,26 @@ TEST(Objects, ColorMatchSeesAHandleOfTheObjectsColourAgainstABackgroundOfTheSame
   EXPECT_GT(handle[away], plain[away] + 0.08) << "the handle's share beside the region, away from the hand";
   EXPECT_LT(std::abs(handle[near] - plain[near]), 0.03) << "nothing changed on the hand's side";
 
+  // A region too thin to erode in the colour window (a 1 px line) takes its colour from the mask
+  // itself, and leaves nothing behind for the next call: the same object gives the same features
+  // after it.
+  {
+    ObjectContext ctx = Ctx(t);
+    ctx.color = Seen(t, FinerAndBeside(t.k), true, same_grey);
+    cv::Mat line = cv::Mat::zeros(t.depth.size(), CV_8UC1);
+    const cv::Rect object_box = cv::boundingRect(t.object_mask);
+    line(cv::Rect(object_box.x, object_box.y + object_box.height / 2, object_box.width, 1)).setTo(255);
+    line &= t.object_mask;
+    auto whole = ObjectFromMask(ctx, t.object_mask, 1);
+    auto thin = ObjectFromMask(ctx, line, 1);
+    ASSERT_TRUE(whole && thin);
+    whole->hand_px = thin->hand_px = t.hand.palm_center_px;
+    const std::vector<float> before = ObjectFeatures(ctx, *whole, fp);
+    const std::vector<float> of_line = ObjectFeatures(ctx, *thin, fp);
+    EXPECT_TRUE(std::all_of(of_line.begin(), of_line.end(), [](float v) { return std::isfinite(v); }));
+    EXPECT_EQ(ObjectFeatures(ctx, *whole, fp), before);
+  }
+
   // Without colour: blank; without the colour channel the match channel is refused.
   const std::vector<float> none = ObjectFeatures(Ctx(t), *ObjectFromMask(Ctx(t), t.object_mask, 1), fp);
   for (size_t i = 4 * hog; i < 5 * hog; ++i) ASSERT_EQ(none[i], 0.f);
