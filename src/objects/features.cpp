@@ -63,6 +63,15 @@ int ChannelCount(const ObjectFeatureParams& p) {
   return int(p.mask_channel) + int(p.depth_channel) + int(p.normal_channel) + int(p.edge_channel);
 }
 
+/// Where the colour-context window lies in the depth channels' window: colour-window pixel w is at
+/// c_d + (w - c_c) s there (the same centre, `context` times the side).
+struct ColorWindowPlace {
+  double c_d, c_c, s;
+};
+ColorWindowPlace PlaceColorWindow(int window_px, int color_px, double context) {
+  return {0.5 * (window_px - 1), 0.5 * (color_px - 1), context * (window_px - 1) / double(color_px - 1)};
+}
+
 /// The colour-context window: the region crop `m` (bbox-local depth pixels to the depth channels'
 /// `window_px` window) widened by `context` about its centre, sampled from the colour frame into a
 /// `color_px` window. The window's corners are taken back to depth pixels, back-projected at the
@@ -76,9 +85,7 @@ bool ColorContextWindow(const ObjectContext& ctx, const cv::Mat& m, int window_p
   cv::Mat from_window;  // depth channels' window -> bbox-local depth pixels
   cv::invertAffineTransform(m, from_window);
   const cv::Matx23d inv(from_window);
-  // A colour-window pixel w lies at c_d + (w - c_c) s in the depth channels' window.
-  const double c_d = 0.5 * (window_px - 1), c_c = 0.5 * (color_px - 1);
-  const double s = context * (window_px - 1) / double(color_px - 1);
+  const auto [c_d, c_c, s] = PlaceColorWindow(window_px, color_px, context);
   const double last = color_px - 1;
   const cv::Point2d corners[4] = {{0, 0}, {last, 0}, {0, last}, {last, last}};
   cv::Point2f win_pts[3], col_pts[3];
@@ -141,8 +148,7 @@ bool ColorContextWindow(const ObjectContext& ctx, const cv::Mat& m, int window_p
 constexpr int kColorMatchValues = 2;
 void ColorMatch(const cv::Mat& bgr, const cv::Mat& mask, cv::Mat& out, float values[kColorMatchValues]) {
   values[0] = values[1] = 0;
-  out.create(bgr.size(), CV_8UC1);
-  out.setTo(0);
+  out.create(bgr.size(), CV_8UC1);  // every pixel is written below (or zeroed when there is no sample)
   thread_local cv::Mat inner, outer;
   cv::erode(mask, inner, cv::Mat());
   // A region too thin to erode gives its colour from the mask itself (not by assigning the
@@ -159,7 +165,10 @@ void ColorMatch(const cv::Mat& bgr, const cv::Mat& mask, cv::Mat& out, float val
       for (int ch = 0; ch < 3; ++ch) ++hist[ch][c[x][ch]];
     }
   }
-  if (n == 0) return;
+  if (n == 0) {
+    out.setTo(0);
+    return;
+  }
   double ref[3];
   for (int ch = 0; ch < 3; ++ch) {
     int acc = 0, v = 0;
@@ -483,10 +492,8 @@ std::vector<float> ObjectFeatures(const ObjectContext& ctx, const DetectedObject
       color_hog.compute(warped, desc);
       out.insert(out.end(), desc.begin(), desc.end());
       if (p.color_match_channel) {
-        // The region's mask in the colour window: a colour-window pixel w lies at
-        // c_d + (w - c_c) s in the depth channels' window.
-        const double c_d = 0.5 * (p.window_px - 1), c_c = 0.5 * (cw - 1);
-        const double s = p.color_context * (p.window_px - 1) / double(cw - 1);
+        // The region's mask in the colour window (the inverse of PlaceColorWindow after M).
+        const auto [c_d, c_c, s] = PlaceColorWindow(p.window_px, cw, p.color_context);
         cv::Mat to_color = M / s;
         to_color.at<double>(0, 2) += c_c - c_d / s;
         to_color.at<double>(1, 2) += c_c - c_d / s;

@@ -549,18 +549,23 @@ std::optional<DetectedObject> SegmentHeldObject(const ObjectContext& ctx, const 
   // go with it. (Run after every removal, the second pass cost 0.08 ms per hand for the same
   // detections; docs/objects.md.)
   const cv::Mat seeded = p.strict_grow_step_m > 0 ? label.clone() : cv::Mat();
+  // `queue` holds the pixels of the last growth, which are the region's.
   grow(p.grow_step_m / unit);
   const size_t grown_with_arms = queue.size();
-  if (remove_arms(p.grow_step_m / unit) && p.strict_grow_step_m > 0 && 2 * queue.size() < grown_with_arms) {
-    const int grown = static_cast<int>(queue.size());
-    cv::Mat first = label;
-    label = seeded;
-    grow(p.strict_grow_step_m / unit);
-    remove_arms(p.strict_grow_step_m / unit);
-    if (cv::countNonZero(label == kGrown) <= grown) label = first;
+  size_t grown = grown_with_arms;
+  if (remove_arms(p.grow_step_m / unit)) {
+    grown = queue.size();
+    if (p.strict_grow_step_m > 0 && 2 * grown < grown_with_arms) {
+      const cv::Mat first = label;
+      label = seeded;
+      grow(p.strict_grow_step_m / unit);
+      remove_arms(p.strict_grow_step_m / unit);
+      if (queue.size() <= grown) label = first;
+      else grown = queue.size();
+    }
   }
 
-  if (p.attach_gap_px > 0) AttachParts(label, depth_roi, cv::countNonZero(label == kGrown), p, unit);
+  if (p.attach_gap_px > 0) AttachParts(label, depth_roi, static_cast<int>(grown), p, unit);
 
   cv::Mat region = (label == kGrown);
   bool attached = false;

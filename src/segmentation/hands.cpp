@@ -614,8 +614,8 @@ class Segmentation {
   // The sphere's centre moved so that it holds the palm disc out to the fixed wrist cut
   // (SphereParams::hold_palm; sphere methods, metric depth, person-sized layers), or nullopt when it
   // does already. With c the sphere's centre (the candidate, or where the move away from the arm put
-  // it), p the palm centre, r the palm radius and R the sphere's radius, the disc reaches |p - c| + k r from c (k = HandShapeParams::wrist_cut_palm_radii). When
-  // that exceeds R by more than SphereParams::hold_palm_min_m, the centre moves from c towards p by
+  // it), p the palm centre, r the palm radius and R the sphere's radius, the disc reaches
+  // |p - c| + k r from c (k = HandShapeParams::wrist_cut_palm_radii). When that exceeds R by more than SphereParams::hold_palm_min_m, the centre moves from c towards p by
   // the shortfall, to the hand's pixel nearest that point in the image. Moving it all the way to p
   // takes in more forearm than the wrist cut removes (mean IoU 0.852 -> 0.840 on the two-hand set,
   // 0.864 by the shortfall; docs/segmentation.md). A stand-in person (a hand crop) keeps its sphere:
