@@ -107,7 +107,11 @@ set_source_files_properties(src/registration.cpp src/depth.cpp PROPERTIES COMPIL
 set_source_files_properties(src/skin/detector.cpp src/skin/training.cpp PROPERTIES COMPILE_OPTIONS "-O3")  # skin (issue 4)
 # The segmentation's full-frame first pass (people, plane removal): its per-pixel loops vectorise at
 # -O3 (issue 8, throughput). Same IEEE arithmetic, so the same results.
-set_source_files_properties(src/segmentation/people.cpp src/internal/kernels.cpp PROPERTIES COMPILE_OPTIONS "-O3;-fno-trapping-math")
+set_source_files_properties(src/segmentation/people.cpp PROPERTIES COMPILE_OPTIONS "-O3;-fno-trapping-math")
+# The kernels' clones (src/internal/simd.h): the AVX-512 target brings FMA with it, so contraction is
+# off (every clone computes the same IEEE operations), and its loops use the full 512-bit vectors.
+set_source_files_properties(src/internal/kernels.cpp
+                            PROPERTIES COMPILE_OPTIONS "-O3;-fno-trapping-math;-ffp-contract=off;-mprefer-vector-width=512")
 # And the per-person and per-hand loops (candidate search, arm exclusion, hand shape, the RANSAC
 # plane for pointing hits), for the same reason.
 set_source_files_properties(src/segmentation/hands.cpp src/hand_shape.cpp src/pointing.cpp

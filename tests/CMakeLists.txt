@@ -10,6 +10,7 @@ add_executable(rgbdhand_tests
   depth_test.cpp
   # throughput: the SIMD kernels (issue 8)
   kernels_test.cpp
+  byte_scan_test.cpp
   kinect_test.cpp
   pairing_test.cpp
   image_io_test.cpp

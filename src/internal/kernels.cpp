@@ -21,10 +21,10 @@ int CountNearPlaneF(const float* X, const float* Y, const float* Z, size_t n, fl
 RGBDHAND_SIMD_CLONES
 int CountNearPlaneD(const double* X, const double* Y, const double* Z, size_t n, double n0, double n1, double n2,
                     double d, double tol) {
-  // Counted in a double (exact for whole numbers below 2^53, in any order), which the compiler
-  // vectorises; a double compare feeding an integer count it does not.
-  double k = 0;
-  for (size_t i = 0; i < n; ++i) k += std::abs(n0 * X[i] + n1 * Y[i] + n2 * Z[i] - d) <= tol ? 1.0 : 0.0;
+  // Counted in a 64-bit integer, as wide as a double lane: the compiler turns the compare's mask into
+  // a vector count (a double sum would be added lane by lane in order, without reassociation).
+  int64_t k = 0;
+  for (size_t i = 0; i < n; ++i) k += std::abs(n0 * X[i] + n1 * Y[i] + n2 * Z[i] - d) <= tol ? 1 : 0;
   return static_cast<int>(k);
 }
 

@@ -120,7 +120,7 @@ class Segmentation {
       d.convertTo(f, CV_32F);
       v.robust = cv::Mat(d.size(), CV_16UC1, cv::Scalar(0));
       const int half = p_.candidates.robust_window_px / 2;
-      constexpr int kBand = 16;
+      constexpr int kBand = 64;
       cv::Mat band_median;
       for (int y0 = 0; y0 < d.rows; y0 += kBand) {
         const int y1 = std::min(d.rows, y0 + kBand);

@@ -11,6 +11,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "internal/components.h"
+#include "internal/byte_scan.h"
 #include "internal/kernels.h"
 #include "seg_internal.h"
 
@@ -295,12 +296,14 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
     const uint16_t* d = depth.ptr<uint16_t>(r);
     const uint8_t* a = avail.ptr<uint8_t>(r);
     uint16_t* base = cell_table ? cell_hist.data() + size_t(row_cell_base[size_t(r)]) * size_t(nlb) : nullptr;
-    for (int c = 0; c < depth.cols; ++c) {
-      if (!a[c]) continue;
-      ++bins_count[size_t(hist_bin[d[c]])];
-      if (!base) continue;
-      const int li = layer_of[d[c]];
-      if (li >= 0) ++base[col_off[size_t(c)] + size_t(li)];
+    if (base) {
+      ForEachNonZero(a, 0, depth.cols, [&](int c) {
+        ++bins_count[size_t(hist_bin[d[c]])];
+        const int li = layer_of[d[c]];
+        if (li >= 0) ++base[col_off[size_t(c)] + size_t(li)];
+      });
+    } else {
+      ForEachNonZero(a, 0, depth.cols, [&](int c) { ++bins_count[size_t(hist_bin[d[c]])]; });
     }
   }
   for (int i = 0; i < nbins; ++i) hist[size_t(i)] = bins_count[size_t(i)];
@@ -340,17 +343,16 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
       const uint8_t* m = inner.ptr<uint8_t>(r);
       const uint16_t* d = depth.ptr<uint16_t>(r);
       uint16_t* base = take_off ? cell_hist.data() + size_t(row_cell_base[size_t(r)]) * size_t(nlb) : nullptr;
-      for (int c = x0; c < x1; ++c) {
-        if (m[c] != label) continue;
+      ForEachEqual(m, x0, x1, label, [&](int c) {
         const int v = d[c];
         ++count_of[v];
         ++count;
         dmin = std::min(dmin, v);
         dmax = std::max(dmax, v);
-        if (!base) continue;
+        if (!base) return;
         const int li = layer_of[size_t(v)];
         if (li >= 0) --base[col_off[size_t(c)] + size_t(li)];
-      }
+      });
     }
     if (count == 0) return false;
     part.hist.assign(depth_count.begin() + dmin, depth_count.begin() + dmax + 1);
