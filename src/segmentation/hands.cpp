@@ -785,17 +785,17 @@ class Segmentation {
     }
   }
 
-  // The image box (in `bbox` coordinates) holding every pixel within the arm exclusion radius of
-  // the candidate: metric, the corners of the ball's x/z and y/z ranges (x/z is monotone in x and
-  // z over a box with z > 0); relative, the disc of `arm_px` pixels. The whole box when the ball
-  // reaches the camera.
-  cv::Rect ArmWindow(const HandCandidate& c, const cv::Rect& bbox, double arm_px) const {
+  // The image box (in `bbox` coordinates, not clipped to it when relative) holding every pixel
+  // within a ball around the candidate: metric, of `radius_m`, from the corners of the ball's x/z
+  // and y/z ranges (x/z is monotone in x and z over a box with z > 0); relative, the disc of
+  // `radius_px` pixels. The whole box when the ball reaches the camera.
+  cv::Rect BallWindow(const HandCandidate& c, const cv::Rect& bbox, double radius_m, double radius_px) const {
     const cv::Rect whole(0, 0, bbox.width, bbox.height);
     if (!s_.metric) {
-      const int r = int(std::ceil(arm_px)) + 1;
+      const int r = int(std::ceil(radius_px)) + 1;
       return cv::Rect(c.px.x - bbox.x - r, c.px.y - bbox.y - r, 2 * r + 1, 2 * r + 1);
     }
-    const double R = p_.candidates.arm_exclusion_m;
+    const double R = radius_m;
     const cv::Point3d& q = c.point_m;
     if (!(q.z - R > 1e-3)) return whole;
     double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
@@ -864,7 +864,7 @@ class Segmentation {
       cv::Mat flood(view.robust.rows + 2, view.robust.cols + 2, CV_8UC1, cv::Scalar(1));
       // Only pixels within the arm radius can join: the image box of that ball (of that disc,
       // relative), in box coordinates; the per-pixel test below decides within it.
-      const cv::Rect win = ArmWindow(*first, person.bbox_px, arm_px) & cv::Rect(0, 0, view.robust.cols, view.robust.rows);
+      const cv::Rect win = BallWindow(*first, person.bbox_px, cp.arm_exclusion_m, arm_px) & cv::Rect(0, 0, view.robust.cols, view.robust.rows);
       for (int r = win.y; r < win.br().y; ++r) {
         const uint16_t* d = view.robust.ptr<uint16_t>(r);
         uint8_t* m = flood.ptr<uint8_t>(r + 1) + 1;
@@ -900,10 +900,13 @@ class Segmentation {
     // test as Nearest's) need no mark.
     const double max_d2 = person.depth_units - second_protrusion;
     const int limit2 = max_d2 >= 65535.0 ? 65535 : int(std::floor(max_d2));  // d > max_d2 <=> d > limit2
-    for (int r = 0; r < view.robust.rows; ++r) {
+    // Only pixels within the separation of the first hand are marked: the image box of that ball.
+    const cv::Rect sep_win =
+        BallWindow(*first, person.bbox_px, cp.separation_m, sep_px) & cv::Rect(0, 0, view.robust.cols, view.robust.rows);
+    for (int r = sep_win.y; r < sep_win.br().y; ++r) {
       const uint16_t* d = view.robust.ptr<uint16_t>(r);
       uint8_t* e = excluded.ptr<uint8_t>(r);
-      for (int c = 0; c < view.robust.cols; ++c) {
+      for (int c = sep_win.x; c < sep_win.br().x; ++c) {
         if (!d[c] || e[c] || d[c] > limit2) continue;
         if (s_.metric) {
           const cv::Point3d q = g.At(c + person.bbox_px.x, r + person.bbox_px.y, d[c]) - first->point_m;

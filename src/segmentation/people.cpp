@@ -290,7 +290,9 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
     layer_of[size_t(d)] = int16_t(b < -1 || b > nbins ? -1 : b + 1);
   }
   // One pass over the available pixels: the depth histogram and the cell table.
-  std::vector<int> bins_count(size_t(nbins), 0);
+  // Pixels per depth value, binned afterwards (one lookup less per pixel, and neighbouring pixels
+  // rarely share a millimetre, so the counts do not wait on each other's stores as a bin's do).
+  std::vector<int> value_count(size_t(max_d) + 1, 0);
   if (cell_table) cell_hist.assign(size_t(nlb) * ncell, 0);
   for (int r = 0; r < depth.rows; ++r) {
     const uint16_t* d = depth.ptr<uint16_t>(r);
@@ -298,14 +300,16 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
     uint16_t* base = cell_table ? cell_hist.data() + size_t(row_cell_base[size_t(r)]) * size_t(nlb) : nullptr;
     if (base) {
       ForEachNonZero(a, 0, depth.cols, [&](int c) {
-        ++bins_count[size_t(hist_bin[d[c]])];
+        ++value_count[d[c]];
         const int li = layer_of[d[c]];
         if (li >= 0) ++base[col_off[size_t(c)] + size_t(li)];
       });
     } else {
-      ForEachNonZero(a, 0, depth.cols, [&](int c) { ++bins_count[size_t(hist_bin[d[c]])]; });
+      ForEachNonZero(a, 0, depth.cols, [&](int c) { ++value_count[d[c]]; });
     }
   }
+  std::vector<int> bins_count(size_t(nbins), 0);
+  for (int v = 0; v <= max_d; ++v) bins_count[size_t(hist_bin[size_t(v)])] += value_count[size_t(v)];
   for (int i = 0; i < nbins; ++i) hist[size_t(i)] = bins_count[size_t(i)];
   std::vector<double> smooth(hist.size(), 0.0);
   for (int i = 0; i < nbins; ++i) {
