@@ -1,6 +1,6 @@
 // The SIMD kernels (src/internal/kernels.h) against plain scalar references: whichever clone this
-// machine's CPU picks (AVX-512, AVX2 or the baseline) must give exactly the reference's result, for every
-// length (vector bodies and remainders) and for values on both sides of, and exactly at, the
+// machine's CPU picks (AVX-512, AVX2 or the baseline) must give exactly the reference's result, for
+// every length (vector bodies and remainders) and for values on both sides of, and exactly at, the
 // thresholds.
 
 #include "internal/kernels.h"

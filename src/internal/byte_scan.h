@@ -7,7 +7,6 @@
 //   for (c = begin; c < end; ++c) if (row[c] == value) f(c);
 // in a fraction of its tests (tests/byte_scan_test.cpp compares them).
 
-#include <bit>
 #include <cstdint>
 #include <cstring>
 

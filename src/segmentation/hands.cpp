@@ -785,15 +785,15 @@ class Segmentation {
     }
   }
 
-  // The image box (in `bbox` coordinates, not clipped to it when relative) holding every pixel
-  // within a ball around the candidate: metric, of `radius_m`, from the corners of the ball's x/z
-  // and y/z ranges (x/z is monotone in x and z over a box with z > 0); relative, the disc of
-  // `radius_px` pixels. The whole box when the ball reaches the camera.
+  // The image box (in `bbox` coordinates, within it) holding every pixel within a ball around the
+  // candidate: metric, of `radius_m`, from the corners of the ball's x/z and y/z ranges (x/z is
+  // monotone in x and z over a box with z > 0); relative, the disc of `radius_px` pixels. The whole
+  // box when the ball reaches the camera.
   cv::Rect BallWindow(const HandCandidate& c, const cv::Rect& bbox, double radius_m, double radius_px) const {
     const cv::Rect whole(0, 0, bbox.width, bbox.height);
     if (!s_.metric) {
       const int r = int(std::ceil(radius_px)) + 1;
-      return cv::Rect(c.px.x - bbox.x - r, c.px.y - bbox.y - r, 2 * r + 1, 2 * r + 1);
+      return cv::Rect(c.px.x - bbox.x - r, c.px.y - bbox.y - r, 2 * r + 1, 2 * r + 1) & whole;
     }
     const double R = radius_m;
     const cv::Point3d& q = c.point_m;
@@ -864,7 +864,7 @@ class Segmentation {
       cv::Mat flood(view.robust.rows + 2, view.robust.cols + 2, CV_8UC1, cv::Scalar(1));
       // Only pixels within the arm radius can join: the image box of that ball (of that disc,
       // relative), in box coordinates; the per-pixel test below decides within it.
-      const cv::Rect win = BallWindow(*first, person.bbox_px, cp.arm_exclusion_m, arm_px) & cv::Rect(0, 0, view.robust.cols, view.robust.rows);
+      const cv::Rect win = BallWindow(*first, person.bbox_px, cp.arm_exclusion_m, arm_px);
       for (int r = win.y; r < win.br().y; ++r) {
         const uint16_t* d = view.robust.ptr<uint16_t>(r);
         uint8_t* m = flood.ptr<uint8_t>(r + 1) + 1;
@@ -901,8 +901,7 @@ class Segmentation {
     const double max_d2 = person.depth_units - second_protrusion;
     const int limit2 = max_d2 >= 65535.0 ? 65535 : int(std::floor(max_d2));  // d > max_d2 <=> d > limit2
     // Only pixels within the separation of the first hand are marked: the image box of that ball.
-    const cv::Rect sep_win =
-        BallWindow(*first, person.bbox_px, cp.separation_m, sep_px) & cv::Rect(0, 0, view.robust.cols, view.robust.rows);
+    const cv::Rect sep_win = BallWindow(*first, person.bbox_px, cp.separation_m, sep_px);
     for (int r = sep_win.y; r < sep_win.br().y; ++r) {
       const uint16_t* d = view.robust.ptr<uint16_t>(r);
       uint8_t* e = excluded.ptr<uint8_t>(r);

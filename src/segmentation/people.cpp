@@ -290,27 +290,22 @@ PeopleResult FindPeople(const cv::Mat& depth, const DepthScale& s, const Segment
     layer_of[size_t(d)] = int16_t(b < -1 || b > nbins ? -1 : b + 1);
   }
   // One pass over the available pixels: the depth histogram and the cell table.
-  // Pixels per depth value, binned afterwards (one lookup less per pixel, and neighbouring pixels
-  // rarely share a millimetre, so the counts do not wait on each other's stores as a bin's do).
+  // Pixels per depth value, binned into the histogram afterwards (one lookup less per pixel).
   std::vector<int> value_count(size_t(max_d) + 1, 0);
   if (cell_table) cell_hist.assign(size_t(nlb) * ncell, 0);
   for (int r = 0; r < depth.rows; ++r) {
     const uint16_t* d = depth.ptr<uint16_t>(r);
     const uint8_t* a = avail.ptr<uint8_t>(r);
     uint16_t* base = cell_table ? cell_hist.data() + size_t(row_cell_base[size_t(r)]) * size_t(nlb) : nullptr;
-    if (base) {
-      ForEachNonZero(a, 0, depth.cols, [&](int c) {
-        ++value_count[d[c]];
-        const int li = layer_of[d[c]];
-        if (li >= 0) ++base[col_off[size_t(c)] + size_t(li)];
-      });
-    } else {
-      ForEachNonZero(a, 0, depth.cols, [&](int c) { ++value_count[d[c]]; });
-    }
+    ForEachNonZero(a, 0, depth.cols, [&](int c) {
+      ++value_count[d[c]];
+      if (!base) return;
+      const int li = layer_of[d[c]];
+      if (li >= 0) ++base[col_off[size_t(c)] + size_t(li)];
+    });
   }
-  std::vector<int> bins_count(size_t(nbins), 0);
-  for (int v = 0; v <= max_d; ++v) bins_count[size_t(hist_bin[size_t(v)])] += value_count[size_t(v)];
-  for (int i = 0; i < nbins; ++i) hist[size_t(i)] = bins_count[size_t(i)];
+  // Whole numbers, so the sums are exact in any order.
+  for (int v = 0; v <= max_d; ++v) hist[size_t(hist_bin[size_t(v)])] += value_count[size_t(v)];
   std::vector<double> smooth(hist.size(), 0.0);
   for (int i = 0; i < nbins; ++i) {
     double sum = 0;
