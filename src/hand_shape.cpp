@@ -520,8 +520,12 @@ PalmCenter PalmCenterByErosion(const cv::Mat& mask, double stop_fraction) {
   return Unpad(ErosionCenterPadded(padded, Distance(padded), stop_fraction));
 }
 
-std::optional<HandObservation> DescribeHand(const cv::Mat& mask, const cv::Rect& bbox_px, const HandDepth& depth,
-                                            const HandShapeParams& params, std::optional<cv::Point2d> arm_hint_px) {
+namespace {
+
+// DescribeHand; without `outline` the contour and its wrist ends are left out (internal::DescribePalm).
+std::optional<HandObservation> DescribeOne(const cv::Mat& mask, const cv::Rect& bbox_px, const HandDepth& depth,
+                                           const HandShapeParams& params, std::optional<cv::Point2d> arm_hint_px,
+                                           bool outline) {
   internal::RequireType(mask, CV_8UC1, "DescribeHand", "mask");
   ThrowIfInvalid(params.Validate(), "DescribeHand: invalid HandShapeParams");
   if (bbox_px.size() != mask.size()) {
@@ -648,7 +652,11 @@ std::optional<HandObservation> DescribeHand(const cv::Mat& mask, const cv::Rect&
     if (keep > 0) cv::compare(labels, keep, work, cv::CMP_EQ);
     l1 = CityBlock(work);
   }
-  auto [erosion, erosion_pixel] = ErosionCenterOfL1(l1, params.erosion_stop_fraction);
+  // (The palm-only description needs the erosion centre only when it is the centre used: as an
+  // extra exact pixel it changes no distance of the maximum's plateau.)
+  const bool need_erosion = outline || params.palm_center == PalmCenterMethod::kErosion;
+  auto [erosion, erosion_pixel] =
+      need_erosion ? ErosionCenterOfL1(l1, params.erosion_stop_fraction) : std::pair<PalmCenter, cv::Point>{};
   if (hand.wrist_found) {
     dist = erosion.found ? Exact({erosion_pixel}) : Exact({});
     const PalmCenter again = MaxOfDistance(dist, params.dt_plateau_fraction);
@@ -687,54 +695,56 @@ std::optional<HandObservation> DescribeHand(const cv::Mat& mask, const cv::Rect&
   hand.axis_dir = -forearm;
 
   // Contour, ordered from wrist end a around the fingers to wrist end b.
-  std::vector<std::vector<cv::Point>> contours;
-  cv::findContours(work, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
-  size_t longest = 0;
-  for (size_t i = 1; i < contours.size(); ++i) {
-    if (contours[i].size() > contours[longest].size()) longest = i;
-  }
-  std::vector<cv::Point> contour = std::move(contours[longest]);
-  // The wrist ends: the contour points nearest the wrist line on its two sides (perp = axis_dir
-  // turned +90 degrees in image coordinates, i.e. to the image-right of a hand pointing up).
-  const cv::Point2d perp(-hand.axis_dir.y, hand.axis_dir.x);
-  const double band = std::max(1.5, 0.15 * dt.radius_px);
-  int ia = -1, ib = -1;
-  double best_a = -1e300, best_b = 1e300;
-  for (int i = 0; i < static_cast<int>(contour.size()); ++i) {
-    const cv::Point2d p = cv::Point2d(contour[i]) - dt.px;
-    if (Dot(p, forearm) < wrist_t - band) continue;
-    const double s = Dot(p, perp);
-    if (s > best_a) {
-      best_a = s;
-      ia = i;
+  if (outline) {
+    std::vector<std::vector<cv::Point>> contours;
+    cv::findContours(work, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+    size_t longest = 0;
+    for (size_t i = 1; i < contours.size(); ++i) {
+      if (contours[i].size() > contours[longest].size()) longest = i;
     }
-    if (s < best_b) {
-      best_b = s;
-      ib = i;
+    std::vector<cv::Point> contour = std::move(contours[longest]);
+    // The wrist ends: the contour points nearest the wrist line on its two sides (perp = axis_dir
+    // turned +90 degrees in image coordinates, i.e. to the image-right of a hand pointing up).
+    const cv::Point2d perp(-hand.axis_dir.y, hand.axis_dir.x);
+    const double band = std::max(1.5, 0.15 * dt.radius_px);
+    int ia = -1, ib = -1;
+    double best_a = -1e300, best_b = 1e300;
+    for (int i = 0; i < static_cast<int>(contour.size()); ++i) {
+      const cv::Point2d p = cv::Point2d(contour[i]) - dt.px;
+      if (Dot(p, forearm) < wrist_t - band) continue;
+      const double s = Dot(p, perp);
+      if (s > best_a) {
+        best_a = s;
+        ia = i;
+      }
+      if (s < best_b) {
+        best_b = s;
+        ib = i;
+      }
     }
+    if (ia < 0) ia = ib = 0;
+    // Rotate so that the contour starts at a, and orient it so that the walk from a reaches b around
+    // the fingers (the side away from the wrist), not along the wrist line.
+    const int n = static_cast<int>(contour.size());
+    std::rotate(contour.begin(), contour.begin() + ia, contour.end());
+    ib = (ib - ia + n) % n;
+    double forward_wrist = 0;  // mean forearm coordinate of the forward path a -> b
+    for (int i = 0; i <= ib; ++i) forward_wrist += Dot(cv::Point2d(contour[i]) - dt.px, forearm);
+    forward_wrist /= (ib + 1);
+    double backward_wrist = 0;
+    for (int i = ib; i <= n; ++i) backward_wrist += Dot(cv::Point2d(contour[i % n]) - dt.px, forearm);
+    backward_wrist /= (n - ib + 1);
+    if (ib > 0 && forward_wrist > backward_wrist) {
+      std::reverse(contour.begin() + 1, contour.end());
+      ib = (n - ib) % n;
+    }
+    hand.wrist_b_index = ib;
+    hand.wrist_a_px = cv::Point2d(contour[0]) + to_image;
+    hand.wrist_b_px = cv::Point2d(contour[static_cast<size_t>(ib)]) + to_image;
+    const cv::Point offset(static_cast<int>(to_image.x), static_cast<int>(to_image.y));
+    for (cv::Point& p : contour) p += offset;
+    hand.contour = std::move(contour);
   }
-  if (ia < 0) ia = ib = 0;
-  // Rotate so that the contour starts at a, and orient it so that the walk from a reaches b around
-  // the fingers (the side away from the wrist), not along the wrist line.
-  const int n = static_cast<int>(contour.size());
-  std::rotate(contour.begin(), contour.begin() + ia, contour.end());
-  ib = (ib - ia + n) % n;
-  double forward_wrist = 0;  // mean forearm coordinate of the forward path a -> b
-  for (int i = 0; i <= ib; ++i) forward_wrist += Dot(cv::Point2d(contour[i]) - dt.px, forearm);
-  forward_wrist /= (ib + 1);
-  double backward_wrist = 0;
-  for (int i = ib; i <= n; ++i) backward_wrist += Dot(cv::Point2d(contour[i % n]) - dt.px, forearm);
-  backward_wrist /= (n - ib + 1);
-  if (ib > 0 && forward_wrist > backward_wrist) {
-    std::reverse(contour.begin() + 1, contour.end());
-    ib = (n - ib) % n;
-  }
-  hand.wrist_b_index = ib;
-  hand.wrist_a_px = cv::Point2d(contour[0]) + to_image;
-  hand.wrist_b_px = cv::Point2d(contour[static_cast<size_t>(ib)]) + to_image;
-  const cv::Point offset(static_cast<int>(to_image.x), static_cast<int>(to_image.y));
-  for (cv::Point& p : contour) p += offset;
-  hand.contour = std::move(contour);
 
   // Depth measures.
   if (has_depth) {
@@ -782,5 +792,21 @@ std::optional<HandObservation> DescribeHand(const cv::Mat& mask, const cv::Rect&
   }
   return hand;
 }
+
+}  // namespace
+
+std::optional<HandObservation> DescribeHand(const cv::Mat& mask, const cv::Rect& bbox_px, const HandDepth& depth,
+                                            const HandShapeParams& params, std::optional<cv::Point2d> arm_hint_px) {
+  return DescribeOne(mask, bbox_px, depth, params, arm_hint_px, true);
+}
+
+namespace internal {
+
+std::optional<HandObservation> DescribePalm(const cv::Mat& mask, const cv::Rect& bbox_px, const HandDepth& depth,
+                                            const HandShapeParams& params, std::optional<cv::Point2d> arm_hint_px) {
+  return DescribeOne(mask, bbox_px, depth, params, arm_hint_px, false);
+}
+
+}  // namespace internal
 
 }  // namespace rgbdhand

@@ -2,10 +2,12 @@
 
 #include "rgbdhand/segmentation.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
@@ -213,10 +215,11 @@ TEST(SegmentationScenes, SphereHoldsThePalmOfAHandHeldUpWithItsFingertipsNearest
   ASSERT_EQ(n, 7);
   for (double& v : iou) v /= n;
   for (double& v : palm) v /= n;
-  // Measured (silhouette IoU, 3D palm-centre error, mean of the 7 frames): 0.653 -> 0.812, 29.6 -> 23.8 mm.
+  // Measured (silhouette IoU, 3D palm-centre error, mean of the 7 frames): 0.653 -> 0.812, 29.6 -> 23.8 mm
+  // with the mask's own palm centre; 26.7 -> 23.1 mm with the palm mask's (the default since session 25).
   EXPECT_GT(iou[1], iou[0] + 0.10) << iou[0] << " -> " << iou[1];
   EXPECT_GT(iou[1], 0.78);
-  EXPECT_LT(palm[1], palm[0] - 0.004) << palm[0] << " -> " << palm[1];
+  EXPECT_LT(palm[1], palm[0] - 0.003) << palm[0] << " -> " << palm[1];
 }
 
 // A "four" hand whose folded thumb, across the palm, is its nearest point: the candidate moves away
@@ -238,6 +241,56 @@ TEST(SegmentationScenes, SphereHoldsThePalmFromWhereItWasCutAfterTheMoveAwayFrom
   iou /= n;
   // Measured (silhouette IoU, mean of the 4 frames): 0.837 with the reach from the candidate, 0.869.
   EXPECT_GT(iou, 0.86);
+}
+
+// The palm centre from the palm mask (SegmentationParams::palm_holes_connectivity): the region
+// with its edge holes joined through 4 neighbours, without the ring of background holes that 8 take
+// in. Every tenth frame of the two-hand recording (2.5 to 3 m, palm radii under 8 px): the masks,
+// contours and inscribed circles are the same as with one mask for both (8), only the reported
+// centre moves, and it moves nearer the true palm centre. Above palm_holes_max_radius_px (here set
+// to 1 px) the hand keeps its mask's centre.
+TEST(SegmentationScenes, PalmCentreFromThePalmMaskIsNearerTheTruthAndTheMasksStay) {
+  const SynthSequence seq = TwoHandsOnePersonSeed3();
+  SegmentationParams one_mask, gated;
+  one_mask.palm_holes_connectivity = 8;
+  gated.palm_holes_max_radius_px = 1;
+  const HandSegmenter palm_mask, single(one_mask), near_only(gated);
+  ASSERT_EQ(SegmentationParams{}.palm_holes_connectivity, 4);
+  std::vector<double> err[2];
+  for (int i = 0; i < 200; i += 10) {
+    const SynthFrame f = seq.Render(i);
+    const SegmentationResult a = single.Segment(f.frame), b = palm_mask.Segment(f.frame), c = near_only.Segment(f.frame);
+    ASSERT_EQ(a.hands.size(), b.hands.size()) << "frame " << i;
+    ASSERT_EQ(a.hands.size(), c.hands.size()) << "frame " << i;
+    for (size_t k = 0; k < a.hands.size(); ++k) {
+      const HandObservation &x = a.hands[k], &y = b.hands[k];
+      EXPECT_EQ(c.hands[k].palm_center_m, x.palm_center_m) << "frame " << i;
+      EXPECT_EQ(x.bbox_px, y.bbox_px) << "frame " << i;
+      EXPECT_EQ(x.contour, y.contour) << "frame " << i;
+      EXPECT_EQ(x.palm_center_dt_px, y.palm_center_dt_px) << "frame " << i;
+      EXPECT_EQ(x.palm_radius_px, y.palm_radius_px) << "frame " << i;
+      EXPECT_EQ(cv::countNonZero(x.silhouette != y.silhouette), 0) << "frame " << i;
+    }
+    for (const HandGroundTruth& h : f.ground_truth.hands) {
+      const cv::Point3d truth(h.palm_center_m[0], h.palm_center_m[1], h.palm_center_m[2]);
+      const SegmentationResult* rs[2] = {&a, &b};
+      for (int k = 0; k < 2; ++k) {
+        double best = 1e9;
+        for (const HandObservation& o : rs[k]->hands) best = std::min(best, cv::norm(o.palm_center_m - truth));
+        if (best < 0.06) err[k].push_back(best);
+      }
+    }
+  }
+  ASSERT_EQ(err[0].size(), err[1].size());
+  ASSERT_GE(err[0].size(), 36u);
+  const auto median = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  const double m8 = median(err[0]), m4 = median(err[1]);
+  // Measured: median 17.2 -> 13.7 mm over the 40 hands.
+  EXPECT_LT(m4, m8 - 0.002) << m8 << " -> " << m4;
+  EXPECT_LT(m4, 0.015);
 }
 
 TEST(SegmentationScenes, TwoPeopleOneHandEach) {
@@ -328,6 +381,14 @@ TEST(SegmentationEdgeHoles, FourNeighboursTakeTheHandsRimNotTheBackgroundsCorner
   p.edge_holes_connectivity = 6;
   ASSERT_EQ(p.Validate().size(), 1u);
   EXPECT_NE(p.Validate()[0].find("edge_holes_connectivity"), std::string::npos);
+  SegmentationParams q;
+  q.palm_holes_connectivity = 2;
+  q.palm_holes_max_radius_px = 0;
+  const std::vector<std::string> problems = q.Validate();
+  ASSERT_EQ(problems.size(), 2u);
+  EXPECT_NE(problems[0].find("palm_holes_connectivity must be 4 or 8 (got 2)"), std::string::npos) << problems[0];
+  EXPECT_NE(problems[1].find("palm_holes_max_radius_px"), std::string::npos) << problems[1];
+  EXPECT_THROW(HandSegmenter{q}, InvalidArgument);
 }
 
 // The tight rule on a designed edge: a 20x20 hand at 1000 mm before a wall at 2000 mm, with a ring

@@ -222,6 +222,7 @@ struct SegOptions {
   double palm_surface_ring = SegmentationParams{}.shape.palm_surface_ring_from;
   std::string palm_center;
   int edge_holes = SegmentationParams{}.edge_holes_connectivity;
+  int palm_holes = SegmentationParams{}.palm_holes_connectivity;
   bool tight_edges = false;
 };
 
@@ -262,6 +263,14 @@ void AddSegOptions(CLI::App& cmd, SegOptions& o, bool eval) {
                  "rim out (tighter masks) but breaks far, thin fingers apart (docs/segmentation.md)")
       ->capture_default_str()
       ->check(CLI::IsMember({4, 8}));
+  cmd.add_option("--palm-holes", o.palm_holes,
+                 "The reported palm centre of a small palm (radius under " +
+                     Number(SegmentationParams{}.palm_holes_max_radius_px) +
+                     " px) is measured again with the depth holes next to the region joined through its 4 or its 8 "
+                     "neighbours; the same as --edge-holes = the mask's own centre. 4 keeps the background's rim "
+                     "out of the palm; the mask, contour and fingers stay --edge-holes' (docs/segmentation.md)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({4, 8}));
   cmd.add_flag("--tight-edges", o.tight_edges,
                "Tight silhouettes: an edge hole or a mixed (flying) reading behind the region joins it only where "
                "two of its 8 neighbours are region pixels (mean IoU +0.06..0.09 on the synthetic sets; far, thin "
@@ -279,6 +288,7 @@ SegmentationParams MakeParams(const SegOptions& o, SegmentMethod method) {
   p.find_people = !o.no_people;
   p.planes.enabled = !o.no_planes;
   p.edge_holes_connectivity = o.edge_holes;
+  p.palm_holes_connectivity = o.palm_holes;
   p.tight_edges = o.tight_edges;
   if (o.wrist_cut_radii > 0) p.shape.wrist_cut_palm_radii = o.wrist_cut_radii;
   p.shape.wrist_narrowing_fraction = o.wrist_narrowing;

@@ -205,6 +205,21 @@ struct SegmentationParams {
   /// finger, two or three pixels wide and mostly holes, falls apart, and pointing loses its finger
   /// (docs/segmentation.md); so 8 is the default. 4 or 8.
   int edge_holes_connectivity = 8;
+  /// The reported palm centre (palm_center_px, palm_center_m) of a small palm is measured again, on
+  /// the region with its edge holes joined through these neighbours (the palm mask, described
+  /// without its contour); the mask, contour, inscribed circle, palm radius, fingers and pointing
+  /// are the edge_holes_connectivity mask's, and so are the sphere's rules, which run before the
+  /// centre is replaced. 4 leaves out the ring of background holes that 8 take in: that ring makes
+  /// a far palm a pixel too wide all round, which moves its wrist cut and its centre; a far
+  /// finger's holes do not matter to the palm centre. Median palm error 12.6 / 16.6 / 13.0 / 12.0 mm
+  /// -> 10.3 / 14.4 / 10.6 / 11.3 mm on the four synthetic sets (docs/segmentation.md). 4 or 8;
+  /// equal to edge_holes_connectivity (or tight_edges on) = the mask's centre.
+  int palm_holes_connectivity = 4;
+  /// The palm mask is used for hands whose palm radius (the mask's) is below this, in pixels: the
+  /// ring is a pixel wide, which matters on a small palm (median palm error 13.9 -> 11.5 mm for
+  /// radii under 8 px on the synthetic sets, 9.5 -> 8.5 mm for 8 to 11 px, 6.7 -> 6.3 mm for 11 to
+  /// 15 px), and the second description costs most on a near, large hand (docs/segmentation.md). 1..1000.
+  double palm_holes_max_radius_px = 8;
   /// Tight silhouettes (off by default): instead of every hole next to the region, a hole or a
   /// mixed ("flying") reading behind the region joins only where at least two of its eight
   /// neighbours are region pixels, so the hand's own rim joins and the background's rim stays out,

@@ -3,8 +3,11 @@
 // Internal pieces of hand_shape.cpp that tests check directly.
 
 #include <initializer_list>
+#include <optional>
 
 #include <opencv2/core.hpp>
+
+#include "rgbdhand/hand_shape.h"
 
 namespace rgbdhand::internal {
 
@@ -39,5 +42,11 @@ struct NearMaxDistance {
 /// 1e-4 below plateau x maximum.
 NearMaxDistance DistanceNearMax(const cv::Mat& padded, const cv::Mat& l1, double plateau,
                                 std::initializer_list<cv::Point> keep = {});
+
+/// DescribeHand without the contour and its wrist ends (contour empty, wrist_b_index 0): for a
+/// second, tighter mask of a hand whose palm centre alone is wanted (the segmenter's palm mask,
+/// SegmentationParams::palm_holes_connectivity). Everything else is DescribeHand's, exactly.
+std::optional<HandObservation> DescribePalm(const cv::Mat& mask, const cv::Rect& bbox_px, const HandDepth& depth,
+                                            const HandShapeParams& params, std::optional<cv::Point2d> arm_hint_px);
 
 }  // namespace rgbdhand::internal

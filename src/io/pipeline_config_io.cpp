@@ -166,6 +166,8 @@ void Visit(V& v, SegmentationParams& p) {
   v.Field("find_people", p.find_people);
   v.Field("fill_edge_holes_px", p.fill_edge_holes_px);
   v.Field("edge_holes_connectivity", p.edge_holes_connectivity);
+  v.Field("palm_holes_connectivity", p.palm_holes_connectivity);
+  v.Field("palm_holes_max_radius_px", p.palm_holes_max_radius_px);
   v.Field("tight_edges", p.tight_edges);
   v.Field("tight_silhouette", p.tight_silhouette);
   v.Section("planes", "floor and ceiling removal before people are grown", [&] {

@@ -10,6 +10,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "internal/check.h"
+#include "internal/hand_shape_internal.h"
 #include "internal/kernels.h"
 #include "rgbdhand/error.h"
 #include "seg_internal.h"
@@ -591,7 +592,8 @@ class Segmentation {
         centre = *moved;
       }
     }
-    std::optional<HandObservation> h = Shape(cand, reg, rough);
+    PalmCentre palm;
+    std::optional<HandObservation> h = Shape(cand, reg, rough, &palm);
     if (!h) return h;
     // The sphere must hold the palm (SphereParams::hold_palm): when it ends in the palm, the hand is
     // cut out again from a sphere moved towards the palm centre. The first cut stands when the second
@@ -601,15 +603,30 @@ class Segmentation {
     if (const auto held = TowardsPalm(centre, *h)) {
       Region again = RegionAround(*held);
       Region rough_again;
-      std::optional<HandObservation> h2 = Shape(*held, again, rough ? &rough_again : nullptr);
+      PalmCentre palm2;
+      std::optional<HandObservation> h2 = Shape(*held, again, rough ? &rough_again : nullptr, &palm2);
       const cv::Point pc(int(std::lround(h->palm_center_px.x)), int(std::lround(h->palm_center_px.y)));
       if (h2 && h2->bbox_px.contains(pc) && h2->mask.at<uint8_t>(pc - h2->bbox_px.tl())) {
         if (rough) *rough = std::move(rough_again);
-        return h2;
+        h = std::move(h2);
+        palm = palm2;
       }
+    }
+    // The reported centre is the palm mask's (set last: the rules above were made with the mask's).
+    if (palm.found) {
+      h->palm_center_px = palm.px;
+      h->palm_center_m = palm.m;
     }
     return h;
   }
+
+  // The palm centre measured on the region with the palm's edge holes
+  // (SegmentationParams::palm_holes_connectivity).
+  struct PalmCentre {
+    cv::Point2d px;
+    cv::Point3d m;
+    bool found = false;
+  };
 
   // The sphere's centre moved so that it holds the palm disc out to the fixed wrist cut
   // (SphereParams::hold_palm; sphere methods, metric depth, person-sized layers), or nullopt when it
@@ -636,13 +653,17 @@ class Segmentation {
   }
 
   // The region's edge holes, fusion, checks and shape: the hand of one region, or nullopt.
-  std::optional<HandObservation> Shape(const HandCandidate& cand, Region& reg, Region* rough) const {
+  // With `palm`, the palm mask's centre is put there (when the rule applies and it finds one).
+  std::optional<HandObservation> Shape(const HandCandidate& cand, Region& reg, Region* rough, PalmCentre* palm) const {
     const bool silhouette = p_.tight_silhouette && !p_.tight_edges && p_.fill_edge_holes_px > 0;
-    cv::Mat kept_only;  // the region before its edge holes join (for the silhouette)
-    if (silhouette) kept_only = reg.mask.clone();
+    const bool own_palm = !p_.tight_edges && p_.fill_edge_holes_px > 0 &&
+                          p_.palm_holes_connectivity != p_.edge_holes_connectivity;
+    cv::Mat kept_only;  // the region before its edge holes join (for the silhouette and the palm)
+    if (silhouette || own_palm) kept_only = reg.mask.clone();
     AddEdgeHoles(reg);
     Fuse(reg);
     if (cv::countNonZero(reg.mask) < p_.candidates.min_hand_px) return std::nullopt;
+
     if (rough) *rough = reg;
     // A hand leaves its region of interest through the forearm only; a torso or a wall all around.
     // (Not for a stand-in person such as a hand crop, whose hand fills the frame.)
@@ -654,6 +675,15 @@ class Segmentation {
     if (!h || !HandLike(*h)) return std::nullopt;
     h->person_id = cand.person_id;
     if (silhouette) h->silhouette = Silhouette(*h, reg.roi, kept_only);
+    if (own_palm && palm && h->palm_radius_px < p_.palm_holes_max_radius_px) {
+      // The region with the palm's edge holes, within the (fused) mask.
+      cv::Mat palm_mask = kept_only.clone();
+      internal::AddDepthHoles(palm_mask, depth_(reg.roi), p_.fill_edge_holes_px, p_.palm_holes_connectivity);
+      palm_mask &= reg.mask;
+      if (const auto hp = internal::DescribePalm(palm_mask, reg.roi, hd, p_.shape, reg.arm_hint)) {
+        *palm = {hp->palm_center_px, hp->palm_center_m, true};
+      }
+    }
     return h;
   }
 

@@ -178,6 +178,10 @@ std::vector<std::string> SegmentationParams::Validate() const {
   if (edge_holes_connectivity != 4 && edge_holes_connectivity != 8) {
     e.push_back("edge_holes_connectivity must be 4 or 8 (got " + std::to_string(edge_holes_connectivity) + ")");
   }
+  if (palm_holes_connectivity != 4 && palm_holes_connectivity != 8) {
+    e.push_back("palm_holes_connectivity must be 4 or 8 (got " + std::to_string(palm_holes_connectivity) + ")");
+  }
+  Range(e, "palm_holes_max_radius_px", palm_holes_max_radius_px, 1.0, 1000.0);
   return e;
 }
 
