@@ -369,6 +369,41 @@ TEST(HandShape, MetricMeasuresFromAPlane) {
             3);
 }
 
+// The palm-only description (internal::DescribePalm, the segmenter's second pass on a far palm):
+// DescribeHand's centre, radius, box, mask and metric measures exactly, without the contour.
+TEST(HandShape, PalmOnlyDescriptionIsDescribeHandWithoutTheContour) {
+  const RgbdCalibration calib = Calibration160();
+  const cv::Mat depth = test::PlaneDepth(calib.depth, 0.8, 0.001);
+  const cv::Mat full = DesignedHand({160, 160}, {80, 70}, 22, 5, 159, 20);
+  const cv::Rect box = cv::boundingRect(full);
+  const HandDepth hd{depth, 0.001, calib.depth};
+  const HandShapeParams params = SegmentationParams{}.shape;
+  const auto hand = DescribeHand(full(box), box, hd, params, cv::Point2d(80, 150));
+  const auto palm = internal::DescribePalm(full(box), box, hd, params, cv::Point2d(80, 150));
+  ASSERT_TRUE(hand && palm);
+  EXPECT_FALSE(hand->contour.empty());
+  EXPECT_TRUE(palm->contour.empty());
+  EXPECT_EQ(palm->wrist_b_index, 0);
+  EXPECT_EQ(palm->palm_center_px, hand->palm_center_px);
+  EXPECT_EQ(palm->palm_center_m, hand->palm_center_m);
+  EXPECT_EQ(palm->palm_center_dt_px, hand->palm_center_dt_px);
+  EXPECT_EQ(palm->palm_radius_px, hand->palm_radius_px);
+  EXPECT_EQ(palm->palm_radius_m, hand->palm_radius_m);
+  EXPECT_EQ(palm->wrist_found, hand->wrist_found);
+  EXPECT_EQ(palm->axis_dir, hand->axis_dir);
+  EXPECT_EQ(palm->bbox_px, hand->bbox_px);
+  EXPECT_EQ(palm->area_m2, hand->area_m2);
+  EXPECT_EQ(cv::countNonZero(palm->mask != hand->mask), 0);
+  // With the erosion centre as the one used, it is computed and the same.
+  HandShapeParams erosion = params;
+  erosion.palm_center = PalmCenterMethod::kErosion;
+  const auto he = DescribeHand(full(box), box, hd, erosion, cv::Point2d(80, 150));
+  const auto pe = internal::DescribePalm(full(box), box, hd, erosion, cv::Point2d(80, 150));
+  ASSERT_TRUE(he && pe);
+  EXPECT_EQ(pe->palm_center_erosion_px, he->palm_center_erosion_px);
+  EXPECT_EQ(pe->palm_center_px, he->palm_center_px);
+}
+
 // The palm surface behind which the metric centre lies: a designed hand on a plane at 0.8 m whose
 // palm disc's middle (0.6 palm radii) stands 4 cm nearer, as a fist's curled fingers do. The
 // surface is taken from the disc's outer part (0.7..1 radii, at 0.8 m), not from the middle; with

@@ -43,9 +43,11 @@ struct NearMaxDistance {
 NearMaxDistance DistanceNearMax(const cv::Mat& padded, const cv::Mat& l1, double plateau,
                                 std::initializer_list<cv::Point> keep = {});
 
-/// DescribeHand without the contour and its wrist ends (contour empty, wrist_b_index 0): for a
-/// second, tighter mask of a hand whose palm centre alone is wanted (the segmenter's palm mask,
-/// SegmentationParams::palm_holes_connectivity). Everything else is DescribeHand's, exactly.
+/// DescribeHand without the contour and its wrist ends (contour empty, wrist_b_index 0), and
+/// without the erosion centre unless it is the centre used (palm_center_erosion_px is then the
+/// distance-transform centre): for a second, tighter mask of a hand whose palm centre alone is
+/// wanted (the segmenter's palm mask, SegmentationParams::palm_holes_connectivity). Everything else
+/// is DescribeHand's, exactly.
 std::optional<HandObservation> DescribePalm(const cv::Mat& mask, const cv::Rect& bbox_px, const HandDepth& depth,
                                             const HandShapeParams& params, std::optional<cv::Point2d> arm_hint_px);
 
