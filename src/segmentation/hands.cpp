@@ -592,7 +592,7 @@ class Segmentation {
         centre = *moved;
       }
     }
-    PalmCentre palm;
+    PalmPass palm;
     std::optional<HandObservation> h = Shape(cand, reg, rough, &palm);
     if (!h) return h;
     // The sphere must hold the palm (SphereParams::hold_palm): when it ends in the palm, the hand is
@@ -603,30 +603,35 @@ class Segmentation {
     if (const auto held = TowardsPalm(centre, *h)) {
       Region again = RegionAround(*held);
       Region rough_again;
-      PalmCentre palm2;
+      PalmPass palm2;
       std::optional<HandObservation> h2 = Shape(*held, again, rough ? &rough_again : nullptr, &palm2);
       const cv::Point pc(int(std::lround(h->palm_center_px.x)), int(std::lround(h->palm_center_px.y)));
       if (h2 && h2->bbox_px.contains(pc) && h2->mask.at<uint8_t>(pc - h2->bbox_px.tl())) {
         if (rough) *rough = std::move(rough_again);
         h = std::move(h2);
-        palm = palm2;
+        palm = std::move(palm2);
       }
     }
-    // The reported centre is the palm mask's (set last: the rules above were made with the mask's).
-    if (palm.found) {
-      h->palm_center_px = palm.px;
-      h->palm_center_m = palm.m;
+    // The reported centre is the palm mask's, measured for the hand kept only, and set last: the
+    // rules above were made with the mask's.
+    if (!palm.mask.empty()) {
+      if (const auto hp = internal::DescribePalm(palm.mask, palm.roi, Depth(), p_.shape, palm.arm_hint)) {
+        h->palm_center_px = hp->palm_center_px;
+        h->palm_center_m = hp->palm_center_m;
+      }
     }
     return h;
   }
 
-  // The palm centre measured on the region with the palm's edge holes
-  // (SegmentationParams::palm_holes_connectivity).
-  struct PalmCentre {
-    cv::Point2d px;
-    cv::Point3d m;
-    bool found = false;
+  // A far palm's second description, to be made once its hand is kept: the region with the palm's
+  // edge holes (SegmentationParams::palm_holes_connectivity) in `roi`, and the region's arm hint.
+  struct PalmPass {
+    cv::Mat mask;  // empty = none (the rule does not apply)
+    cv::Rect roi;
+    std::optional<cv::Point2d> arm_hint;
   };
+
+  HandDepth Depth() const { return {depth_, s_.metric ? s_.unit_m : 0.0, s_.k}; }
 
   // The sphere's centre moved so that it holds the palm disc out to the fixed wrist cut
   // (SphereParams::hold_palm; sphere methods, metric depth, person-sized layers), or nullopt when it
@@ -653,8 +658,8 @@ class Segmentation {
   }
 
   // The region's edge holes, fusion, checks and shape: the hand of one region, or nullopt.
-  // With `palm`, the palm mask's centre is put there (when the rule applies and it finds one).
-  std::optional<HandObservation> Shape(const HandCandidate& cand, Region& reg, Region* rough, PalmCentre* palm) const {
+  // With `palm`, a far palm's mask is put there for its second description (when the rule applies).
+  std::optional<HandObservation> Shape(const HandCandidate& cand, Region& reg, Region* rough, PalmPass* palm) const {
     const bool silhouette = p_.tight_silhouette && !p_.tight_edges && p_.fill_edge_holes_px > 0;
     const bool own_palm = !p_.tight_edges && p_.fill_edge_holes_px > 0 &&
                           p_.palm_holes_connectivity != p_.edge_holes_connectivity;
@@ -663,26 +668,21 @@ class Segmentation {
     AddEdgeHoles(reg);
     Fuse(reg);
     if (cv::countNonZero(reg.mask) < p_.candidates.min_hand_px) return std::nullopt;
-
     if (rough) *rough = reg;
     // A hand leaves its region of interest through the forearm only; a torso or a wall all around.
     // (Not for a stand-in person such as a hand crop, whose hand fills the frame.)
     if (cand.full_size_person && p_.method != SegmentMethod::kGrow && reg.exit_sectors > p_.candidates.max_exit_sectors)
       return std::nullopt;
-    const HandDepth hd{depth_, s_.metric ? s_.unit_m : 0.0, s_.k};
-    std::optional<HandObservation> h = DescribeHand(reg.mask, reg.roi, hd, p_.shape, reg.arm_hint);
+    std::optional<HandObservation> h = DescribeHand(reg.mask, reg.roi, Depth(), p_.shape, reg.arm_hint);
     if (rough) *rough = reg;
     if (!h || !HandLike(*h)) return std::nullopt;
     h->person_id = cand.person_id;
     if (silhouette) h->silhouette = Silhouette(*h, reg.roi, kept_only);
     if (own_palm && palm && h->palm_radius_px < p_.palm_holes_max_radius_px) {
       // The region with the palm's edge holes, within the (fused) mask.
-      cv::Mat palm_mask = kept_only.clone();
-      internal::AddDepthHoles(palm_mask, depth_(reg.roi), p_.fill_edge_holes_px, p_.palm_holes_connectivity);
-      palm_mask &= reg.mask;
-      if (const auto hp = internal::DescribePalm(palm_mask, reg.roi, hd, p_.shape, reg.arm_hint)) {
-        *palm = {hp->palm_center_px, hp->palm_center_m, true};
-      }
+      internal::AddDepthHoles(kept_only, depth_(reg.roi), p_.fill_edge_holes_px, p_.palm_holes_connectivity);
+      kept_only &= reg.mask;
+      *palm = {std::move(kept_only), reg.roi, reg.arm_hint};
     }
     return h;
   }
