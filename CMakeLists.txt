@@ -81,6 +81,7 @@ add_library(rgbdhand
   src/segmentation/people.cpp
   src/internal/kernels.cpp
   src/segmentation/hands.cpp
+  src/segmentation/color_rim.cpp
   # pointing: pointing rays, planes, hand states (issue 7)
   src/pointing.cpp
   # gestures: src/gesture/*.cpp files, one per line (issue 6)
@@ -114,7 +115,7 @@ set_source_files_properties(src/internal/kernels.cpp
                             PROPERTIES COMPILE_OPTIONS "-O3;-fno-trapping-math;-ffp-contract=off;-mprefer-vector-width=512")
 # And the per-person and per-hand loops (candidate search, arm exclusion, hand shape, the RANSAC
 # plane for pointing hits), for the same reason.
-set_source_files_properties(src/segmentation/hands.cpp src/hand_shape.cpp src/pointing.cpp
+set_source_files_properties(src/segmentation/hands.cpp src/segmentation/color_rim.cpp src/hand_shape.cpp src/pointing.cpp
                             PROPERTIES COMPILE_OPTIONS "-O3;-fno-trapping-math")
 target_include_directories(rgbdhand PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>

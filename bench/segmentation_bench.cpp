@@ -12,23 +12,25 @@
 namespace rgbdhand {
 namespace {
 
-std::vector<RgbdFrame> BenchFrames(int hands, int people) {
+std::vector<RgbdFrame> BenchFrames(int hands, int people, bool full_colour = false) {
   SynthParams params;
   params.frames = 8;
   params.hands_per_person = hands;
   params.people = people;
   RgbdCalibration calib = PresetCalibration(CameraPreset::kKinectV2);
-  calib.color = ScaleIntrinsics(calib.color, {240, 135});
+  if (!full_colour) calib.color = ScaleIntrinsics(calib.color, {240, 135});
   const SynthSequence seq(params, calib, 3);
   std::vector<RgbdFrame> frames;
   for (int i = 0; i < seq.size(); ++i) frames.push_back(seq.Render(i).frame);
   return frames;
 }
 
-void Run(benchmark::State& state, const std::vector<RgbdFrame>& frames, SegmentMethod method, bool tight = false) {
+void Run(benchmark::State& state, const std::vector<RgbdFrame>& frames, SegmentMethod method, bool tight = false,
+         bool color_rim = true) {
   SegmentationParams p;
   p.method = method;
   p.tight_edges = tight;
+  p.color_rim.enabled = color_rim;
   const HandSegmenter seg(p);
   size_t i = 0;
   double people_ms = 0, hands_ms = 0;
@@ -65,6 +67,15 @@ void BM_SegmentFrame_TightEdges_OnePersonTwoHands(benchmark::State& state) {
   Run(state, frames, SegmentMethod::kSphere, true);
 }
 BENCHMARK(BM_SegmentFrame_TightEdges_OnePersonTwoHands)->Unit(benchmark::kMillisecond);
+
+// The default method on frames with the Kinect v2's full colour (1920x1080), where the silhouette's
+// rim is decided by colour (SegmentationParams::color_rim; the frames above have 240x135 colour,
+// too coarse for it): argument 1 = on (the default), 0 = off.
+void BM_SegmentFrame_FullColour_OnePersonTwoHands(benchmark::State& state) {
+  static const std::vector<RgbdFrame> frames = BenchFrames(2, 1, true);
+  Run(state, frames, SegmentMethod::kSphere, false, state.range(0) != 0);
+}
+BENCHMARK(BM_SegmentFrame_FullColour_OnePersonTwoHands)->ArgName("color_rim")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 void Methods(benchmark::internal::Benchmark* b) {
   for (int m = 0; m <= static_cast<int>(SegmentMethod::kSphereGrow); ++m) b->Arg(m);

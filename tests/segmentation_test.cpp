@@ -557,6 +557,168 @@ TEST(SegmentationEdgeHoles, SilhouetteIsTighterThanTheMaskAndLeavesTheAnalysisAl
   EXPECT_GT(by_silhouette.MeanIou(), by_mask.MeanIou() + 0.04);  // 0.824 against 0.765
 }
 
+// The colour rule at the rim (internal::ColorRim) on a designed scene: a 41x41 depth camera and a
+// colour camera at the same place with twice its resolution, so that each depth pixel's ray meets
+// the colour image in the middle of its own 2x2 colour pixels. A square hand at 1.0 m in front of
+// a wall at 2.0 m; the sensor lost the hand's outer ring and the wall's ring around it (every pixel
+// of both), so the depth says nothing about where the hand ends. The silhouette given is the
+// region with every hole within a pixel (a pixel too wide all round).
+struct RimScene {
+  RgbdCalibration calibration;
+  cv::Mat depth, truth, kept, silhouette, color;
+  cv::Rect bbox;
+};
+
+RimScene MakeRimScene(int color_scale = 2) {
+  RimScene s;
+  CameraIntrinsics d;
+  d.fx = d.fy = 40;
+  d.cx = d.cy = 20;
+  d.width = d.height = 41;
+  s.calibration.depth = d;
+  s.calibration.color = ScaleIntrinsics(d, {41 * color_scale, 41 * color_scale});
+  s.calibration.depth_unit_m = 0.001;
+  s.depth = cv::Mat(41, 41, CV_16UC1, cv::Scalar(2000));
+  s.truth = cv::Mat(41, 41, CV_8UC1, cv::Scalar(0));
+  s.truth(cv::Rect(12, 10, 15, 19)).setTo(255);
+  s.depth.setTo(1000, s.truth);
+  cv::Mat ring;
+  cv::dilate(s.truth, ring, cv::Mat(3, 3, CV_8UC1, cv::Scalar(1)));
+  cv::Mat inner;
+  cv::erode(s.truth, inner, cv::Mat(3, 3, CV_8UC1, cv::Scalar(1)));
+  ring &= ~inner;  // the hand's outer ring and the wall's ring around it
+  s.depth.setTo(0, ring);
+  s.kept = s.depth == 1000;
+  cv::dilate(s.kept, s.silhouette, cv::Mat(5, 5, CV_8UC1, cv::Scalar(1)));  // every hole within two pixels
+  s.bbox = cv::boundingRect(s.silhouette);
+  s.silhouette = s.silhouette(s.bbox).clone();
+  // Colour: skin on the hand, blue on the wall, painted per depth pixel.
+  cv::Mat labels(41, 41, CV_8UC3, cv::Scalar(200, 60, 30));
+  labels.setTo(cv::Scalar(90, 140, 210), s.truth);
+  cv::resize(labels, s.color, s.calibration.color.size(), 0, 0, cv::INTER_NEAREST);
+  return s;
+}
+
+TEST(SegmentationColorRim, LostRimGoesToTheSideItsColourIs) {
+  RimScene s = MakeRimScene();
+  const ColorRimParams p;
+  cv::Mat sil = s.silhouette.clone();
+  EXPECT_GT(cv::countNonZero(sil != s.truth(s.bbox)), 60);  // two rings too many
+  internal::ColorRim(sil, s.bbox, s.kept, cv::Rect(0, 0, 41, 41), s.depth, 0.001, s.calibration, s.color, {}, p);
+  // Only pixels within one pixel of the given silhouette are decided: the outer of its two extra
+  // rings goes, the inner one too, and the hand's lost ring stays.
+  EXPECT_EQ(cv::countNonZero(sil != s.truth(s.bbox)), 0);
+  // The same with the colour camera 4 cm to the side (its extrinsics): the rays are looked up at the
+  // hand's depth, where the hand is, not at the wall's.
+  RimScene moved = MakeRimScene();
+  moved.calibration.depth_to_color.translation_m = {-0.04, 0, 0};
+  // At the hand's depth (1 m) the colour camera sees everything 0.04 fx further left.
+  const cv::Mat shifted = (cv::Mat_<double>(2, 3) << 1, 0, -0.04 * moved.calibration.color.fx, 0, 1, 0);
+  cv::warpAffine(moved.color, moved.color, shifted, moved.color.size(), cv::INTER_NEAREST, cv::BORDER_REPLICATE);
+  cv::Mat sil2 = moved.silhouette.clone();
+  internal::ColorRim(sil2, moved.bbox, moved.kept, cv::Rect(0, 0, 41, 41), moved.depth, 0.001, moved.calibration,
+                     moved.color, {}, p);
+  EXPECT_EQ(cv::countNonZero(sil2 != moved.truth(moved.bbox)), 0);
+}
+
+TEST(SegmentationColorRim, LeavesTheRimAloneWhereColourCannotTell) {
+  const ColorRimParams p;
+  const cv::Rect all(0, 0, 41, 41);
+  {  // hand and wall of one colour
+    RimScene s = MakeRimScene();
+    s.color.setTo(cv::Scalar(90, 140, 210));
+    cv::Mat sil = s.silhouette.clone();
+    internal::ColorRim(sil, s.bbox, s.kept, all, s.depth, 0.001, s.calibration, s.color, {}, p);
+    EXPECT_EQ(cv::countNonZero(sil != s.silhouette), 0);
+  }
+  {  // colour coarser than the depth (half its resolution)
+    RimScene s = MakeRimScene();
+    s.calibration.color = ScaleIntrinsics(s.calibration.depth, {20, 20});
+    cv::resize(s.color, s.color, {20, 20}, 0, 0, cv::INTER_AREA);
+    cv::Mat sil = s.silhouette.clone();
+    internal::ColorRim(sil, s.bbox, s.kept, all, s.depth, 0.001, s.calibration, s.color, {}, p);
+    EXPECT_EQ(cv::countNonZero(sil != s.silhouette), 0);
+    ColorRimParams any = p;  // the same colour decides when the resolution test is lifted
+    any.min_color_px_per_depth_px = 0;
+    internal::ColorRim(sil, s.bbox, s.kept, all, s.depth, 0.001, s.calibration, s.color, {}, any);
+    EXPECT_GT(cv::countNonZero(sil != s.silhouette), 0);
+  }
+  {  // relative depth: no geometry to look the rays up with
+    RimScene s = MakeRimScene();
+    cv::Mat sil = s.silhouette.clone();
+    internal::ColorRim(sil, s.bbox, s.kept, all, s.depth, 0, s.calibration, s.color, {}, p);
+    EXPECT_EQ(cv::countNonZero(sil != s.silhouette), 0);
+  }
+  {  // beyond the wrist line (here the row 20, fingers up) and within the guard nothing changes
+    RimScene s = MakeRimScene();
+    cv::Mat sil = s.silhouette.clone();
+    const internal::RimWrist wrist{true, {20, 20}, {0, -1}};
+    internal::ColorRim(sil, s.bbox, s.kept, all, s.depth, 0.001, s.calibration, s.color, wrist, p);
+    const int guard_row = 20 - int(p.wrist_guard_px) - s.bbox.y;  // rows below it are guarded
+    const cv::Rect above(0, 0, sil.cols, guard_row + 1), below(0, guard_row + 1, sil.cols, sil.rows - guard_row - 1);
+    EXPECT_EQ(cv::countNonZero(sil(above) != s.truth(s.bbox)(above)), 0);
+    EXPECT_EQ(cv::countNonZero(sil(below) != s.silhouette(below)), 0);
+  }
+}
+
+TEST(SegmentationColorRim, RejectsBadInput) {
+  RimScene s = MakeRimScene();
+  const cv::Rect all(0, 0, 41, 41);
+  cv::Mat sil = s.silhouette.clone();
+  cv::Mat gray;
+  cv::cvtColor(s.color, gray, cv::COLOR_BGR2GRAY);
+  EXPECT_THROW(internal::ColorRim(sil, s.bbox, s.kept, all, s.depth, 0.001, s.calibration, gray, {}, {}), InvalidArgument);
+  EXPECT_THROW(internal::ColorRim(sil, s.bbox, s.kept, all, s.depth, 0.001, s.calibration, s.color(cv::Rect(0, 0, 40, 40)), {}, {}),
+               InvalidArgument);
+  EXPECT_THROW(internal::ColorRim(sil, s.bbox + cv::Point(30, 0), s.kept, all, s.depth, 0.001, s.calibration, s.color, {}, {}),
+               InvalidArgument);
+  EXPECT_THROW(internal::ColorRim(sil, cv::Rect(s.bbox.tl(), cv::Size(3, 3)), s.kept, all, s.depth, 0.001, s.calibration,
+                                  s.color, {}, {}),
+               InvalidArgument);
+  ColorRimParams bad;
+  bad.window_px = 0;
+  bad.min_relative_margin = 2;
+  EXPECT_THROW(internal::ColorRim(sil, s.bbox, s.kept, all, s.depth, 0.001, s.calibration, s.color, {}, bad), InvalidArgument);
+  SegmentationParams q;
+  q.color_rim = bad;
+  const auto problems = q.Validate();
+  ASSERT_EQ(problems.size(), 2u);
+  EXPECT_NE(problems[0].find("color_rim.window_px"), std::string::npos) << problems[0];
+  EXPECT_NE(problems[1].find("color_rim.min_relative_margin"), std::string::npos) << problems[1];
+}
+
+// On rendered frames with a Kinect v2's full colour (1920x1080, three colour pixels per depth
+// pixel) the colour rule brings the silhouettes nearer the truth; the mask, contour and palm centre
+// stay as they were.
+TEST(SegmentationColorRim, FullColourSilhouettesAreNearerTheTruth) {
+  const SynthSequence seq(Scene(1, 1, 2.4, 2.9), PresetCalibration(CameraPreset::kKinectV2), 11);
+  SegmentationParams off;
+  off.color_rim.enabled = false;
+  const HandSegmenter with(SegmentationParams{}), without(off);
+  Match by_colour, by_depth;
+  for (int i = 0; i < 4; ++i) {
+    const SynthFrame f = seq.Render(i);
+    SegmentationResult r = with.Segment(f.frame), r_off = without.Segment(f.frame);
+    ASSERT_EQ(r.hands.size(), r_off.hands.size());
+    for (size_t k = 0; k < r.hands.size(); ++k) {
+      HandObservation &h = r.hands[k], &o = r_off.hands[k];
+      EXPECT_EQ(cv::countNonZero(h.mask != o.mask), 0);
+      EXPECT_EQ(h.contour, o.contour);
+      EXPECT_EQ(h.palm_center_px, o.palm_center_px);
+      for (HandObservation* x : {&h, &o}) {
+        x->mask = x->silhouette;
+        x->area_px = cv::countNonZero(x->silhouette);
+      }
+    }
+    Score(f, r, by_colour);
+    Score(f, r_off, by_depth);
+  }
+  ASSERT_GE(by_depth.found, 4);
+  EXPECT_EQ(by_colour.found, by_depth.found);
+  // 0.840 against 0.824
+  EXPECT_GT(by_colour.MeanIou(), by_depth.MeanIou() + 0.01) << by_colour.MeanIou() << " " << by_depth.MeanIou();
+}
+
 // A hand-made metric scene: body at 1.5 m, a grey (non-skin) box in front at 1.0 m, the hand at
 // 1.2 m, and a skin-coloured disc behind the hand at 1.4 m.
 struct SkinScene {

@@ -224,6 +224,7 @@ struct SegOptions {
   int edge_holes = SegmentationParams{}.edge_holes_connectivity;
   int palm_holes = SegmentationParams{}.palm_holes_connectivity;
   bool tight_edges = false;
+  bool no_color_rim = false;
 };
 
 void AddSegOptions(CLI::App& cmd, SegOptions& o, bool eval) {
@@ -275,6 +276,10 @@ void AddSegOptions(CLI::App& cmd, SegOptions& o, bool eval) {
                "Tight silhouettes: an edge hole or a mixed (flying) reading behind the region joins it only where "
                "two of its 8 neighbours are region pixels (mean IoU +0.06..0.09 on the synthetic sets; far, thin "
                "fingers break apart, so pointing from 2-3 m suffers; replaces --edge-holes)");
+  cmd.add_flag("--no-color-rim", o.no_color_rim,
+               "Leave the silhouette's rim to the depth rule alone (by default, where the depth of a pixel at the "
+               "hand's outline was lost or mixed, the colour camera decides: hand or background, whichever the "
+               "pixel's colour is nearer; frames with colour and metric depth; docs/segmentation.md)");
   cmd.add_flag("--no-people", o.no_people, "Do not split the frame into people: all valid depth is one person");
   cmd.add_flag("--no-planes", o.no_planes, "Do not remove floor/ceiling planes before growing people");
 }
@@ -290,6 +295,7 @@ SegmentationParams MakeParams(const SegOptions& o, SegmentMethod method) {
   p.edge_holes_connectivity = o.edge_holes;
   p.palm_holes_connectivity = o.palm_holes;
   p.tight_edges = o.tight_edges;
+  p.color_rim.enabled = !o.no_color_rim;
   if (o.wrist_cut_radii > 0) p.shape.wrist_cut_palm_radii = o.wrist_cut_radii;
   p.shape.wrist_narrowing_fraction = o.wrist_narrowing;
   p.shape.palm_surface_ring_from = o.palm_surface_ring;

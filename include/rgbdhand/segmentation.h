@@ -182,6 +182,29 @@ struct FuseParams {
   std::vector<std::string> Validate() const;
 };
 
+/// Colour at the silhouette's rim (SegmentationParams::color_rim): the sensor loses or mixes the
+/// depth of the pixels on both sides of a hand's outline, and the rim rule can only guess which
+/// side a lost pixel lies on. The colour camera sees those pixels. Each depth hole or mixed reading
+/// within one pixel of the silhouette is looked up in the colour image where the hand's surface
+/// there would project, and goes to the hand or the background by whichever it is nearer in
+/// colour: the nearest colour among the hand's kept pixels or among the background pixels (two or
+/// more pixels out) within `window_px`. Needs colour and metric depth; otherwise nothing changes.
+struct ColorRimParams {
+  bool enabled = true;
+  int window_px = 3;          ///< Chessboard radius of the neighbourhood searched for hand and background colours; 1..10.
+  double min_margin = 12;     ///< One side must be nearer by this much (8-bit BGR, Euclidean); 0..255.
+  /// ... and by this fraction of the two distances' sum: a colour mixed about half and half (a
+  /// colour pixel across the outline) decides nothing; 0..1.
+  double min_relative_margin = 0.5;
+  double wrist_guard_px = 2;  ///< Pixels within this distance of the wrist line stay as the rim rule left them; 0..20.
+  /// Only where the colour camera is about as fine as the depth camera or finer: colour focal length
+  /// over depth focal length (colour pixels per depth pixel at one distance) at least this. A Kinect v2
+  /// at 1920x1080 has 2.96, at 960x540 1.48; at 480x270 (0.74) the colour pixel is larger than the
+  /// depth pixel and the rule made the silhouettes worse (docs/segmentation.md); 0..100.
+  double min_color_px_per_depth_px = 0.9;
+  std::vector<std::string> Validate() const;
+};
+
 struct SegmentationParams {
   SegmentMethod method = SegmentMethod::kSphere;  ///< The method; sphere did best (docs/segmentation.md).
   bool find_people = true;         ///< false: the whole valid frame is one person.
@@ -236,6 +259,9 @@ struct SegmentationParams {
   /// get the tighter pixels (sphere mean IoU 0.85..0.89 against 0.75..0.79 for the mask on the
   /// synthetic sets, docs/segmentation.md). Nothing to do when tight_edges is on (the mask is tight already).
   bool tight_silhouette = true;
+  /// The silhouette's rim decided by colour where the depth was lost (ColorRimParams; frames with
+  /// colour and metric depth, the silhouette only: the mask, contour, fingers and pointing stay).
+  ColorRimParams color_rim;
   std::vector<std::string> Validate() const;
 };
 

@@ -259,6 +259,14 @@ void Visit(V& v, SegmentationParams& p) {
     v.Field("skin_dilate_px", p.fuse.skin_dilate_px);
     v.Field("min_kept_fraction", p.fuse.min_kept_fraction);
   });
+  v.Section("color_rim", "the silhouette's rim decided by colour where the depth was lost", [&] {
+    v.Field("enabled", p.color_rim.enabled);
+    v.Field("window_px", p.color_rim.window_px);
+    v.Field("min_margin", p.color_rim.min_margin);
+    v.Field("min_relative_margin", p.color_rim.min_relative_margin);
+    v.Field("wrist_guard_px", p.color_rim.wrist_guard_px);
+    v.Field("min_color_px_per_depth_px", p.color_rim.min_color_px_per_depth_px);
+  });
   v.Section("shape", "de-noising, palm centre, wrist cut", [&] { Visit(v, p.shape); });
 }
 template <class V>

@@ -592,8 +592,8 @@ class Segmentation {
         centre = *moved;
       }
     }
-    PalmPass palm;
-    std::optional<HandObservation> h = Shape(cand, reg, rough, &palm);
+    LaterPass later;
+    std::optional<HandObservation> h = Shape(cand, reg, rough, &later);
     if (!h) return h;
     // The sphere must hold the palm (SphereParams::hold_palm): when it ends in the palm, the hand is
     // cut out again from a sphere moved towards the palm centre. The first cut stands when the second
@@ -603,19 +603,27 @@ class Segmentation {
     if (const auto held = TowardsPalm(centre, *h)) {
       Region again = RegionAround(*held);
       Region rough_again;
-      PalmPass palm2;
-      std::optional<HandObservation> h2 = Shape(*held, again, rough ? &rough_again : nullptr, &palm2);
+      LaterPass later2;
+      std::optional<HandObservation> h2 = Shape(*held, again, rough ? &rough_again : nullptr, &later2);
       const cv::Point pc(int(std::lround(h->palm_center_px.x)), int(std::lround(h->palm_center_px.y)));
       if (h2 && h2->bbox_px.contains(pc) && h2->mask.at<uint8_t>(pc - h2->bbox_px.tl())) {
         if (rough) *rough = std::move(rough_again);
         h = std::move(h2);
-        palm = std::move(palm2);
+        later = std::move(later2);
+      }
+    }
+    if (!later.kept.empty()) {
+      h->silhouette = Silhouette(*h, later.roi, later.kept);
+      if (p_.color_rim.enabled && s_.metric && frame_.has_color()) {
+        const internal::RimWrist wrist{h->wrist_found, 0.5 * (h->wrist_a_px + h->wrist_b_px), h->axis_dir};
+        internal::ColorRim(h->silhouette, h->bbox_px, later.kept, later.roi, depth_, s_.unit_m, frame_.calibration,
+                           frame_.color, wrist, p_.color_rim);
       }
     }
     // The reported centre is the palm mask's, measured for the hand kept only, and set last: the
     // rules above were made with the mask's.
-    if (!palm.mask.empty()) {
-      if (const auto hp = internal::DescribePalm(palm.mask, palm.roi, Depth(), p_.shape, palm.arm_hint)) {
+    if (!later.palm_mask.empty()) {
+      if (const auto hp = internal::DescribePalm(later.palm_mask, later.roi, Depth(), p_.shape, later.arm_hint)) {
         h->palm_center_px = hp->palm_center_px;
         h->palm_center_m = hp->palm_center_m;
       }
@@ -623,11 +631,14 @@ class Segmentation {
     return h;
   }
 
-  // A far palm's second description, to be made once its hand is kept: the region with the palm's
-  // edge holes (SegmentationParams::palm_holes_connectivity) in `roi`, and the region's arm hint.
-  struct PalmPass {
-    cv::Mat mask;  // empty = none (the rule does not apply)
+  // What a hand's last steps need, made once its hand is kept (not for a first cut that the
+  // palm-holding rule replaces), all in the region's `roi`: the region's kept readings for the
+  // silhouette, and for a far palm's second description the region with the palm's edge holes
+  // (SegmentationParams::palm_holes_connectivity) and the region's arm hint.
+  struct LaterPass {
     cv::Rect roi;
+    cv::Mat kept;       // empty = no silhouette
+    cv::Mat palm_mask;  // empty = no palm pass (the rule does not apply)
     std::optional<cv::Point2d> arm_hint;
   };
 
@@ -657,9 +668,9 @@ class Segmentation {
                         [&](int x, int y, uint16_t) { return h.mask.at<uint8_t>(y - h.bbox_px.y, x - h.bbox_px.x) != 0; });
   }
 
-  // The region's edge holes, fusion, checks and shape: the hand of one region, or nullopt.
-  // With `palm`, a far palm's mask is put there for its second description (when the rule applies).
-  std::optional<HandObservation> Shape(const HandCandidate& cand, Region& reg, Region* rough, PalmPass* palm) const {
+  // The region's edge holes, fusion, checks and shape: the hand of one region, or nullopt. With
+  // `later`, what the silhouette and a far palm's second description need is put there.
+  std::optional<HandObservation> Shape(const HandCandidate& cand, Region& reg, Region* rough, LaterPass* later) const {
     const bool silhouette = p_.tight_silhouette && !p_.tight_edges && p_.fill_edge_holes_px > 0;
     const bool own_palm = !p_.tight_edges && p_.fill_edge_holes_px > 0 &&
                           p_.palm_holes_connectivity != p_.edge_holes_connectivity;
@@ -677,13 +688,16 @@ class Segmentation {
     if (rough) *rough = reg;
     if (!h || !HandLike(*h)) return std::nullopt;
     h->person_id = cand.person_id;
-    if (silhouette) h->silhouette = Silhouette(*h, reg.roi, kept_only);
-    if (own_palm && palm && h->palm_radius_px < p_.palm_holes_max_radius_px) {
+    if (!later) return h;
+    later->roi = reg.roi;
+    later->arm_hint = reg.arm_hint;
+    if (own_palm && h->palm_radius_px < p_.palm_holes_max_radius_px) {
       // The region with the palm's edge holes, within the (fused) mask.
-      internal::AddDepthHoles(kept_only, depth_(reg.roi), p_.fill_edge_holes_px, p_.palm_holes_connectivity);
-      kept_only &= reg.mask;
-      *palm = {std::move(kept_only), reg.roi, reg.arm_hint};
+      later->palm_mask = silhouette ? kept_only.clone() : kept_only;
+      internal::AddDepthHoles(later->palm_mask, depth_(reg.roi), p_.fill_edge_holes_px, p_.palm_holes_connectivity);
+      later->palm_mask &= reg.mask;
     }
+    if (silhouette) later->kept = std::move(kept_only);
     return h;
   }
 

@@ -67,4 +67,23 @@ void AddTightEdges(cv::Mat& mask, const cv::Mat& depth, int radius_px);
 /// depth. The "two of eight" rule of AddTightEdges takes that corner plus any one kept rim pixel.
 void AddRimPixels(cv::Mat& mask, const cv::Mat& depth);
 
+/// Where a hand's silhouette ends at its wrist cut: pixels whose distance along `dir` (unit, from
+/// the wrist towards the fingers) from the line through `point` is under `guard_px` are left alone.
+struct RimWrist {
+  bool found = false;
+  cv::Point2d point{0, 0};
+  cv::Point2d dir{0, -1};
+};
+
+/// The colour rule of ColorRimParams, in place on `silhouette` (CV_8UC1 0/255 of `bbox`'s size, in
+/// the depth frame). `kept` (CV_8UC1 in `kept_roi`) is the region's pixels with a reading: the hand
+/// colours are those of the silhouette's kept pixels, the background colours those of the pixels
+/// two or more pixels out of the silhouette that are not kept. A candidate (a hole or a reading
+/// that is not kept, in the bbox, within one pixel of the silhouette) is looked up in `color` at
+/// the projection of its ray at the hand's local depth (the mean of the kept readings within 4
+/// pixels, else of all of them) through `calibration`, bilinearly. Only metric depth.
+void ColorRim(cv::Mat& silhouette, cv::Rect bbox, const cv::Mat& kept, cv::Rect kept_roi, const cv::Mat& depth,
+              double depth_unit_m, const RgbdCalibration& calibration, const cv::Mat& color, const RimWrist& wrist,
+              const ColorRimParams& params);
+
 }  // namespace rgbdhand::internal

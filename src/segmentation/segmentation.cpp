@@ -162,6 +162,16 @@ std::vector<std::string> FuseParams::Validate() const {
   return e;
 }
 
+std::vector<std::string> ColorRimParams::Validate() const {
+  std::vector<std::string> e;
+  Range(e, "window_px", window_px, 1, 10);
+  Range(e, "min_margin", min_margin, 0.0, 255.0);
+  Range(e, "min_relative_margin", min_relative_margin, 0.0, 1.0);
+  Range(e, "min_color_px_per_depth_px", min_color_px_per_depth_px, 0.0, 100.0);
+  Range(e, "wrist_guard_px", wrist_guard_px, 0.0, 20.0);
+  return e;
+}
+
 std::vector<std::string> SegmentationParams::Validate() const {
   std::vector<std::string> e;
   if (ToString(method) == "unknown") e.push_back("method is not a known SegmentMethod");
@@ -174,6 +184,7 @@ std::vector<std::string> SegmentationParams::Validate() const {
   Append(e, "grow.", grow.Validate());
   Append(e, "fuse.", fuse.Validate());
   Append(e, "shape.", shape.Validate());
+  Append(e, "color_rim.", color_rim.Validate());
   Range(e, "fill_edge_holes_px", fill_edge_holes_px, 0, 5);
   if (edge_holes_connectivity != 4 && edge_holes_connectivity != 8) {
     e.push_back("edge_holes_connectivity must be 4 or 8 (got " + std::to_string(edge_holes_connectivity) + ")");
