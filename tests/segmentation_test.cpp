@@ -719,6 +719,32 @@ TEST(SegmentationColorRim, FullColourSilhouettesAreNearerTheTruth) {
   EXPECT_GT(by_colour.MeanIou(), by_depth.MeanIou() + 0.01) << by_colour.MeanIou() << " " << by_depth.MeanIou();
 }
 
+// A dataset's hand crop (depth and colour of one size, a generic calibration that only assumes
+// them registered, no person-sized layer) keeps the rim rule's silhouette: the rule is for whole
+// frames with a calibration (the ASL crops' colour lies several pixels off their depth).
+TEST(SegmentationColorRim, HandCropsKeepTheDepthSilhouette) {
+  const SynthSequence seq(Scene(1, 1), PresetCalibration(CameraPreset::kKinectV2), 11);
+  const SynthFrame f = seq.Render(0);
+  ASSERT_FALSE(f.ground_truth.hands.empty());
+  const cv::Rect hand = cv::boundingRect(f.hand_mask == f.ground_truth.hands[0].id);
+  const cv::Rect crop = cv::Rect(hand.x - 10, hand.y - 10, hand.width + 20, hand.height + 20) &
+                        cv::Rect({0, 0}, f.frame.depth.size());
+  RgbdFrame c;
+  c.depth = f.frame.depth(crop).clone();
+  c.color = ColorAtDepth(f.frame.depth, f.frame.color, f.frame.calibration)(crop).clone();  // registered
+  c.depth_unit_m = 0.001;
+  c.calibration = GenericCalibration(crop.size(), crop.size(), 0.001);
+  for (CameraIntrinsics* k : {&c.calibration.depth, &c.calibration.color}) {  // the camera's focal length, as for ASL
+    k->fx = k->fy = f.frame.calibration.depth.fx;
+  }
+  SegmentationParams off;
+  off.color_rim.enabled = false;
+  const SegmentationResult with = HandSegmenter(SegmentationParams{}).Segment(c), without = HandSegmenter(off).Segment(c);
+  ASSERT_EQ(with.hands.size(), 1u);
+  ASSERT_EQ(without.hands.size(), 1u);
+  EXPECT_EQ(cv::countNonZero(with.hands[0].Silhouette() != without.hands[0].Silhouette()), 0);
+}
+
 // A hand-made metric scene: body at 1.5 m, a grey (non-skin) box in front at 1.0 m, the hand at
 // 1.2 m, and a skin-coloured disc behind the hand at 1.4 m.
 struct SkinScene {

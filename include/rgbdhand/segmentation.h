@@ -188,7 +188,8 @@ struct FuseParams {
 /// within one pixel of the silhouette is looked up in the colour image where the hand's surface
 /// there would project, and goes to the hand or the background by whichever it is nearer in
 /// colour: the nearest colour among the hand's kept pixels or among the background pixels (two or
-/// more pixels out) within `window_px`. Needs colour and metric depth; otherwise nothing changes.
+/// more pixels out) within `window_px`. Needs colour, metric depth and a person-sized layer (not a
+/// dataset's hand crop, whose colour is only assumed registered); otherwise nothing changes.
 struct ColorRimParams {
   bool enabled = true;
   int window_px = 3;          ///< Chessboard radius of the neighbourhood searched for hand and background colours; 1..10.

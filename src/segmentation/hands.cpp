@@ -614,7 +614,9 @@ class Segmentation {
     }
     if (!later.kept.empty()) {
       h->silhouette = Silhouette(*h, later.roi, later.kept);
-      if (p_.color_rim.enabled && s_.metric && frame_.has_color()) {
+      // Not for a stand-in person (a dataset's hand crop): its colour is taken as registered with no
+      // calibration, and the ASL crops' colour lies several pixels off the depth.
+      if (p_.color_rim.enabled && s_.metric && frame_.has_color() && cand.full_size_person) {
         const internal::RimWrist wrist{h->wrist_found, 0.5 * (h->wrist_a_px + h->wrist_b_px), h->axis_dir};
         internal::ColorRim(h->silhouette, h->bbox_px, later.kept, later.roi, depth_, s_.unit_m, frame_.calibration,
                            frame_.color, wrist, p_.color_rim);
