@@ -40,7 +40,9 @@ struct HandObservation {
   /// stays in one piece, and is then about a pixel too wide all round. The segmenter's silhouette
   /// keeps only the holes and flying (mixed) pixels that share an edge with the hand's kept pixels
   /// and touch enough of them (the rim rule, SegmentationParams::tight_silhouette), and none of the
-  /// holes the mask's closing swept in. Label images, overlays and `eval segment` use it.
+  /// holes the mask's closing swept in; where the frame has colour about as fine as the depth or
+  /// finer, each lost or mixed pixel at the outline then goes to the side its colour is nearer
+  /// (SegmentationParams::color_rim). Label images, overlays and `eval segment` use it.
   cv::Mat silhouette;
   /// Outer contour of the mask (8-connected, depth-image coordinates), ordered for the contour
   /// curve: contour[0] is the wrist end `wrist_a`; walking forward goes around the fingers and reaches

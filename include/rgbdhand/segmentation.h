@@ -197,7 +197,9 @@ struct ColorRimParams {
   /// ... and by this fraction of the two distances' sum: a colour mixed about half and half (a
   /// colour pixel across the outline) decides nothing; 0..1.
   double min_relative_margin = 0.5;
-  double wrist_guard_px = 2;  ///< Pixels within this distance of the wrist line stay as the rim rule left them; 0..20.
+  /// Pixels beyond the wrist line, or less than this far on the hand's side of it, stay as the rim
+  /// rule left them (the forearm has the hand's colour); 0..20.
+  double wrist_guard_px = 2;
   /// Only where the colour camera is about as fine as the depth camera or finer: colour focal length
   /// over depth focal length (colour pixels per depth pixel at one distance) at least this. A Kinect v2
   /// at 1920x1080 has 2.96, at 960x540 1.48; at 480x270 (0.74) the colour pixel is larger than the
