@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <initializer_list>
+#include <optional>
 #include <utility>
+#include <vector>
 
 #include <opencv2/imgproc.hpp>
 
@@ -356,6 +358,128 @@ Narrowing WristNarrowing(const cv::Mat& work, const PalmCenter& palm, cv::Point2
   return {extent, max_t};
 }
 
+/// The median reading of the mask's pixels in each one-pixel slab across the forearm direction,
+/// slabs `first` .. `first + count - 1` (distance along `forearm` from the palm centre, rounded),
+/// and how many readings each has. `to_image` maps `work` to depth-image coordinates.
+struct SlabDepths {
+  long first = 0;
+  std::vector<double> median;  ///< units; -1 = no reading
+  std::vector<int> readings;
+  bool Has(long t, int min_readings) const {
+    return t >= first && t < first + static_cast<long>(median.size()) && readings[static_cast<size_t>(t - first)] >= min_readings;
+  }
+  double At(long t) const { return median[static_cast<size_t>(t - first)]; }
+  /// Mean of the slabs in [from, to] with at least `min_readings`; nullopt when there is none.
+  std::optional<double> Mean(long from, long to, int min_readings) const {
+    double sum = 0;
+    int n = 0;
+    for (long t = from; t <= to; ++t) {
+      if (Has(t, min_readings)) sum += At(t), ++n;
+    }
+    return n > 0 ? std::optional<double>(sum / n) : std::nullopt;
+  }
+};
+SlabDepths DepthsAlong(const cv::Mat& work, const cv::Mat& depth, cv::Point2d to_image, cv::Point2d centre,
+                       cv::Point2d forearm, long first, long count) {
+  SlabDepths s;
+  s.first = first;
+  s.median.assign(static_cast<size_t>(std::max(0L, count)), -1);
+  s.readings.assign(s.median.size(), 0);
+  if (count <= 0) return s;
+  // In each row the slabs' band is one run of columns: t = (c - cx) fx + (r - cy) fy within
+  // [first - 0.5, first + count - 0.5]; one column more on each side, the rounding below decides.
+  const double t_lo = first - 0.5, t_hi = first + count - 0.5;
+  const int x0 = static_cast<int>(to_image.x), y0 = static_cast<int>(to_image.y);
+  const int c_min = std::max(0, -x0), c_max = std::min(work.cols, depth.cols - x0);  // [c_min, c_max)
+  const int r_min = std::max(0, -y0), r_max = std::min(work.rows, depth.rows - y0);
+  std::vector<std::pair<int, uint16_t>> readings;  // (slab, reading)
+  readings.reserve(static_cast<size_t>(count) * 16);
+  for (int r = r_min; r < r_max; ++r) {
+    const double base = (r - centre.y) * forearm.y;
+    int from = c_min, to = c_max;
+    if (std::abs(forearm.x) > 1e-9) {
+      double a = centre.x + (t_lo - base) / forearm.x, b = centre.x + (t_hi - base) / forearm.x;
+      if (a > b) std::swap(a, b);
+      a = std::clamp(a, -2.0, work.cols + 2.0);  // (a nearly vertical axis puts them far out)
+      b = std::clamp(b, -2.0, work.cols + 2.0);
+      from = std::max(from, static_cast<int>(std::floor(a)) - 1);
+      to = std::min(to, static_cast<int>(std::ceil(b)) + 2);
+    } else if (base < t_lo - 1 || base > t_hi + 1) {
+      continue;
+    }
+    const uint8_t* w = work.ptr<uint8_t>(r);
+    const uint16_t* d = depth.ptr<uint16_t>(r + y0);
+    for (int c = from; c < to; ++c) {
+      if (!w[c] || !d[c + x0]) continue;
+      const long b = std::lround(Dot(cv::Point2d(c, r) - centre, forearm)) - first;
+      if (b >= 0 && b < count) readings.emplace_back(static_cast<int>(b), d[c + x0]);
+    }
+  }
+  std::sort(readings.begin(), readings.end());  // by slab, then reading
+  for (size_t i = 0; i < readings.size();) {
+    size_t j = i;
+    while (j < readings.size() && readings[j].first == readings[i].first) ++j;
+    const auto b = static_cast<size_t>(readings[i].first);
+    s.median[b] = readings[i + (j - i) / 2].second;
+    s.readings[b] = static_cast<int>(j - i);
+    i = j;
+  }
+  return s;
+}
+
+/// Slab medians count where they have this many readings at least.
+constexpr int kSlabMinReadings = 3;
+/// Slabs on each side of a wrist crease it is compared with.
+constexpr int kWristCreaseSide = 2;
+
+/// The wrist crease (HandShapeParams::wrist_crease_m): the slab in [cut_t - before, cut_t + beyond]
+/// palm radii (not past the mask's last slab) whose median lies farthest behind the mean of the
+/// kWristCreaseSide slabs on each side, by at least `prominence_units` on both sides; the cut
+/// moves to its middle (its pixels nearer the palm stay). cut_t when there is none.
+double WristCrease(const cv::Mat& work, const cv::Mat& depth, cv::Point2d to_image, const PalmCenter& palm,
+                   cv::Point2d forearm, double cut_t, double extent, double before_radii, double beyond_radii,
+                   double prominence_units) {
+  const long lo = static_cast<long>(std::ceil(cut_t - before_radii * palm.radius_px));
+  const long hi = static_cast<long>(std::floor(std::min(cut_t + beyond_radii * palm.radius_px, extent - 1)));
+  if (hi < lo) return cut_t;
+  const SlabDepths s = DepthsAlong(work, depth, to_image, palm.px, forearm, lo - kWristCreaseSide,
+                                   hi - lo + 1 + 2 * kWristCreaseSide);
+  double best = -1e300;
+  long best_t = 0;
+  for (long t = lo; t <= hi; ++t) {
+    if (!s.Has(t, kSlabMinReadings)) continue;
+    const auto before = s.Mean(t - kWristCreaseSide, t - 1, kSlabMinReadings);
+    const auto after = s.Mean(t + 1, t + kWristCreaseSide, kSlabMinReadings);
+    if (!before || !after) continue;
+    const double prominence = std::min(s.At(t) - *before, s.At(t) - *after);
+    if (prominence > best) best = prominence, best_t = t;
+  }
+  return best >= prominence_units ? static_cast<double>(best_t) : cut_t;
+}
+
+/// The forearm behind the hand (HandShapeParams::wrist_step_m): the first slab from `from_radii`
+/// palm radii to the mask's end whose median lies at least `step_units` behind the mean of the two
+/// slabs before it, and so does the next slab when it has a reading; the cut goes just before it.
+/// A cut would remove at most `max_removed_radii` palm radii of the mask's length (a stub of
+/// forearm); the first step is not searched nearer. nullopt when there is none.
+std::optional<double> WristStep(const cv::Mat& work, const cv::Mat& depth, cv::Point2d to_image, const PalmCenter& palm,
+                                cv::Point2d forearm, double extent, double from_radii, double max_removed_radii,
+                                double step_units) {
+  const long lo = static_cast<long>(
+      std::ceil(std::max(from_radii * palm.radius_px, extent - max_removed_radii * palm.radius_px + 0.5)));
+  const long hi = static_cast<long>(std::floor(extent));
+  if (hi < lo) return std::nullopt;
+  const SlabDepths s = DepthsAlong(work, depth, to_image, palm.px, forearm, lo - 2, hi - lo + 4);
+  for (long t = lo; t <= hi; ++t) {
+    if (!s.Has(t, kSlabMinReadings)) continue;
+    const auto before = s.Mean(t - 2, t - 1, kSlabMinReadings);
+    if (!before || s.At(t) - *before < step_units) continue;
+    if (s.Has(t + 1, 1) && s.At(t + 1) - *before < step_units) continue;
+    return t - 0.5;
+  }
+  return std::nullopt;
+}
+
 /// The median (upper middle) of `values`, reordered; 0 when there are fewer than `min_count`.
 double MedianOf(std::vector<uint16_t>& values, size_t min_count) {
   if (values.size() < std::max<size_t>(min_count, 1)) return 0;
@@ -484,6 +608,27 @@ std::vector<std::string> HandShapeParams::Validate() const {
   if (!(palm_center_wrist_shift_palm_radii >= 0 && palm_center_wrist_shift_palm_radii <= 1)) {
     errors.push_back("palm_center_wrist_shift_palm_radii must be in [0, 1] (got " +
                      std::to_string(palm_center_wrist_shift_palm_radii) + ")");
+  }
+  if (!(wrist_crease_m >= 0 && wrist_crease_m <= 0.05)) {
+    errors.push_back("wrist_crease_m must be in [0, 0.05] (got " + std::to_string(wrist_crease_m) + ")");
+  }
+  if (!(wrist_crease_before_palm_radii >= 0 && wrist_crease_before_palm_radii <= 2)) {
+    errors.push_back("wrist_crease_before_palm_radii must be in [0, 2] (got " +
+                     std::to_string(wrist_crease_before_palm_radii) + ")");
+  }
+  if (!(wrist_crease_beyond_palm_radii >= 0 && wrist_crease_beyond_palm_radii <= 2)) {
+    errors.push_back("wrist_crease_beyond_palm_radii must be in [0, 2] (got " +
+                     std::to_string(wrist_crease_beyond_palm_radii) + ")");
+  }
+  if (!(wrist_step_m >= 0 && wrist_step_m <= 0.2)) {
+    errors.push_back("wrist_step_m must be in [0, 0.2] (got " + std::to_string(wrist_step_m) + ")");
+  }
+  if (!(wrist_step_max_removed_palm_radii >= 0 && wrist_step_max_removed_palm_radii <= 4)) {
+    errors.push_back("wrist_step_max_removed_palm_radii must be in [0, 4] (got " +
+                     std::to_string(wrist_step_max_removed_palm_radii) + ")");
+  }
+  if (!(wrist_step_from_palm_radii >= 0 && wrist_step_from_palm_radii <= 4)) {
+    errors.push_back("wrist_step_from_palm_radii must be in [0, 4] (got " + std::to_string(wrist_step_from_palm_radii) + ")");
   }
   if (!(min_forearm_palm_radii >= 0)) {
     errors.push_back("min_forearm_palm_radii must be >= 0 (got " + std::to_string(min_forearm_palm_radii) + ")");
@@ -636,7 +781,18 @@ std::optional<HandObservation> DescribeOne(const cv::Mat& mask, const cv::Rect& 
   hand.wrist_found = false;
   double wrist_t = extent;  // the wrist line: where the mask ends on the forearm side, or the cut
   const double min_forearm = hint ? params.min_forearm_palm_radii : params.min_forearm_palm_radii_unhinted;
-  if (params.cut_wrist && beyond > min_forearm * dt.radius_px) {
+  bool cut = params.cut_wrist && beyond > min_forearm * dt.radius_px;
+  if (cut && params.wrist_crease_m > 0 && metric) {
+    cut_t = WristCrease(work, depth.depth, to_image, dt, forearm, cut_t, extent, params.wrist_crease_before_palm_radii,
+                        params.wrist_crease_beyond_palm_radii, params.wrist_crease_m / depth.depth_unit_m);
+  } else if (!cut && params.cut_wrist && !hint && params.wrist_step_m > 0 && metric) {
+    if (const auto step = WristStep(work, depth.depth, to_image, dt, forearm, extent, params.wrist_step_from_palm_radii,
+                                    params.wrist_step_max_removed_palm_radii, params.wrist_step_m / depth.depth_unit_m)) {
+      cut_t = *step;
+      cut = true;
+    }
+  }
+  if (cut) {
     hand.wrist_found = true;
     wrist_t = cut_t;
     for (int r = 0; r < work.rows; ++r) {

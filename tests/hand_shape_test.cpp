@@ -369,6 +369,87 @@ TEST(HandShape, MetricMeasuresFromAPlane) {
             3);
 }
 
+// The wrist crease (HandShapeParams::wrist_crease_m): a block of fingers held together and the palm
+// (36 px, rows 20..95), a forearm 22 px wide from row 96 through the bottom border, all at 0.8 m.
+// The narrowing cut keeps rows up to 96; a groove 4 mm deep across the forearm at row 102, within
+// one palm radius beyond, moves the cut there (the groove's row stays).
+TEST(HandShape, WristCutMovesToTheDepthCrease) {
+  const RgbdCalibration calib = Calibration160();
+  cv::Mat m(160, 160, CV_8UC1, cv::Scalar(0));
+  cv::rectangle(m, cv::Rect(62, 20, 36, 76), cv::Scalar(255), cv::FILLED);
+  cv::rectangle(m, cv::Rect(69, 96, 22, 64), cv::Scalar(255), cv::FILLED);
+  const cv::Mat flat = test::PlaneDepth(calib.depth, 0.8, 0.001);
+  const auto groove = [&](int row, uint16_t deeper) {
+    cv::Mat d = flat.clone();
+    d.row(row) += cv::Scalar(deeper);
+    return d;
+  };
+  const cv::Point2d hint(80, 155);
+  const HandShapeParams params = SegmentationParams{}.shape;
+  ASSERT_GT(params.wrist_crease_m, 0);
+  const auto bottom = [&](const cv::Mat& depth, double unit_m, const HandShapeParams& p) {
+    const auto hand = DescribeHand(m, {0, 0, m.cols, m.rows}, HandDepth{depth, unit_m, calib.depth}, p, hint);
+    EXPECT_TRUE(hand && hand->wrist_found);
+    return hand ? hand->bbox_px.br().y : -1;
+  };
+  // No crease: the narrowing's cut, at the forearm's first row.
+  EXPECT_EQ(bottom(flat, 0.001, params), 97);
+  EXPECT_EQ(bottom(flat, 0.001, {.wrist_narrowing_fraction = 0.7}), 97);
+  // The groove: the cut moves to it.
+  EXPECT_EQ(bottom(groove(102, 4), 0.001, params), 103);
+  const auto hand = DescribeHand(m, {0, 0, m.cols, m.rows}, HandDepth{groove(102, 4), 0.001, calib.depth}, params, hint);
+  ASSERT_TRUE(hand.has_value());
+  EXPECT_NEAR(hand->wrist_a_px.y, 102, 3);  // within the band the ends are chosen in
+  EXPECT_NEAR(hand->wrist_b_px.y, 102, 3);
+  // Left alone: a groove shallower than wrist_crease_m, one beyond the search (more than one palm
+  // radius past the cut), relative depth, and the rule off.
+  EXPECT_EQ(bottom(groove(102, 2), 0.001, params), 97);
+  EXPECT_EQ(bottom(groove(102, 4), 0.001, {.wrist_narrowing_fraction = 0.7}), 97);
+  EXPECT_EQ(bottom(groove(130, 4), 0.001, params), 97);
+  EXPECT_EQ(bottom(groove(102, 4), 0, params), 97);
+  EXPECT_THAT(HandShapeParams{.wrist_crease_m = -0.001}.Validate(), testing::Contains(HasSubstr("wrist_crease_m")));
+  EXPECT_THAT(HandShapeParams{.wrist_crease_beyond_palm_radii = 3}.Validate(),
+              testing::Contains(HasSubstr("wrist_crease_beyond_palm_radii")));
+}
+
+// The forearm behind a raised hand (HandShapeParams::wrist_step_m): a palm (radius 22 at row 70),
+// four fingers up, and a forearm stub down to row 110, 7 px past the fixed cut line: too little
+// for a cut when the forearm side is inferred from the shape. Where the stub lies 15 mm behind the
+// hand, it is cut off at the palm's edge (row 92 is the palm's last).
+TEST(HandShape, UnhintedHandCutWhereItsForearmStepsBack) {
+  const RgbdCalibration calib = Calibration160();
+  const cv::Mat m = DesignedHand({160, 160}, {80, 70}, 22, 4, 110);
+  const cv::Mat flat = test::PlaneDepth(calib.depth, 0.8, 0.001);
+  const auto stepped = [&](int from_row, uint16_t deeper) {
+    cv::Mat d = flat.clone();
+    d.rowRange(from_row, d.rows) += cv::Scalar(deeper);
+    return d;
+  };
+  const HandShapeParams params = SegmentationParams{}.shape;
+  ASSERT_GT(params.wrist_step_m, 0);
+  const auto describe = [&](const cv::Mat& depth, double unit_m, const HandShapeParams& p) {
+    return DescribeHand(m, {0, 0, m.cols, m.rows}, HandDepth{depth, unit_m, calib.depth}, p);
+  };
+  const auto kept = describe(flat, 0.001, params);
+  ASSERT_TRUE(kept.has_value());
+  EXPECT_FALSE(kept->wrist_found) << "no step: the stub stays";
+  EXPECT_EQ(kept->bbox_px.br().y, 111);
+  const auto cut = describe(stepped(93, 15), 0.001, params);
+  ASSERT_TRUE(cut.has_value());
+  EXPECT_TRUE(cut->wrist_found);
+  EXPECT_EQ(cut->bbox_px.br().y, 93);
+  EXPECT_NEAR(cut->axis_dir.y, -1, 0.05);
+  // Left alone: a smaller step, a step within one palm radius of the centre (curled fingers in
+  // front of a fist's palm look like that), relative depth, and the rule off.
+  for (const auto& hand : {describe(stepped(93, 5), 0.001, params), describe(stepped(85, 15), 0.001, params),
+                           describe(stepped(93, 15), 0, params),
+                           describe(stepped(93, 15), 0.001, {.wrist_narrowing_fraction = 0.7})}) {
+    ASSERT_TRUE(hand.has_value());
+    EXPECT_EQ(hand->bbox_px.br().y, 111);
+  }
+  EXPECT_THAT(HandShapeParams{.wrist_step_m = 0.5}.Validate(), testing::Contains(HasSubstr("wrist_step_m")));
+}
+
 // The palm-only description (internal::DescribePalm, the segmenter's second pass on a far palm):
 // DescribeHand's centre, radius, box, mask and metric measures exactly, without the contour.
 TEST(HandShape, PalmOnlyDescriptionIsDescribeHandWithoutTheContour) {

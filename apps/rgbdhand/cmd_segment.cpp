@@ -219,6 +219,8 @@ struct SegOptions {
   bool no_planes = false;
   double wrist_cut_radii = 0;
   double wrist_narrowing = SegmentationParams{}.shape.wrist_narrowing_fraction;
+  double wrist_crease_mm = 1000 * SegmentationParams{}.shape.wrist_crease_m;
+  double wrist_step_mm = 1000 * SegmentationParams{}.shape.wrist_step_m;
   double palm_surface_ring = SegmentationParams{}.shape.palm_surface_ring_from;
   std::string palm_center;
   int edge_holes = SegmentationParams{}.edge_holes_connectivity;
@@ -251,6 +253,18 @@ void AddSegOptions(CLI::App& cmd, SegOptions& o, bool eval) {
                      "centre is placed from that wrist line; 0 = the fixed cut and the old centre (docs/segmentation.md)")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 0.99));
+  cmd.add_option("--wrist-crease-mm", o.wrist_crease_mm,
+                 "Metric depth: the wrist cut then moves to the wrist crease, the slab across the hand axis whose "
+                 "median depth lies this many millimetres or more behind the two slabs on either side, searched "
+                 "from half a palm radius before the cut to one beyond it; 0 = off (docs/segmentation.md)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 50.0));
+  cmd.add_option("--wrist-step-mm", o.wrist_step_mm,
+                 "Metric depth: a hand whose mask ends too soon after the wrist cut line for a cut, its forearm side "
+                 "inferred from the shape, is still cut where the depth along its axis steps back by this many "
+                 "millimetres or more (a raised hand's forearm runs behind it); 0 = off (docs/segmentation.md)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 200.0));
   cmd.add_option("--palm-surface-ring", o.palm_surface_ring,
                  "The palm surface behind the metric palm centre is the median depth of the palm disc's outer part, "
                  "from this fraction of the palm radius out, when that lies behind its middle (a fist's curled "
@@ -298,6 +312,8 @@ SegmentationParams MakeParams(const SegOptions& o, SegmentMethod method) {
   p.color_rim.enabled = !o.no_color_rim;
   if (o.wrist_cut_radii > 0) p.shape.wrist_cut_palm_radii = o.wrist_cut_radii;
   p.shape.wrist_narrowing_fraction = o.wrist_narrowing;
+  p.shape.wrist_crease_m = o.wrist_crease_mm / 1000;
+  p.shape.wrist_step_m = o.wrist_step_mm / 1000;
   p.shape.palm_surface_ring_from = o.palm_surface_ring;
   if (o.wrist_narrowing == 0) p.shape.palm_center_from_wrist_palm_radii = 0;
   if (!o.palm_center.empty()) p.shape.palm_center = *PalmCenterMethodFromString(o.palm_center);

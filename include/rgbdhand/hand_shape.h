@@ -77,6 +77,30 @@ struct HandShapeParams {
   double wrist_narrowing_fraction = 0;
   double wrist_cut_max_palm_radii = 2.0;  ///< See wrist_narrowing_fraction; 0.5..4 (below wrist_cut_palm_radii
                                           ///< the fixed cut stands).
+  /// The cut then moves to the wrist crease, where the depth along the hand axis peaks: the palm's
+  /// lower edge and the forearm's end both curve away from the camera, and the slab between them is
+  /// farther than the two slabs on either side by at least this much, metres. Searched from
+  /// wrist_crease_before_palm_radii before the cut above to wrist_crease_beyond_palm_radii beyond it
+  /// (not past the mask's end); no such slab leaves the cut. Metric depth only. 0 = off (the
+  /// default here; the segmenter's hands use 0.003, SegmentationParams::shape, not those of a dataset's hand crop;
+  /// docs/segmentation.md).
+  /// [0, 0.05].
+  double wrist_crease_m = 0;
+  double wrist_crease_before_palm_radii = 0.5;  ///< See wrist_crease_m; [0, 2].
+  double wrist_crease_beyond_palm_radii = 1.0;  ///< See wrist_crease_m; [0, 2].
+  /// A mask that reaches too little beyond the cut for one (min_forearm_palm_radii_unhinted), with
+  /// its forearm side inferred from the shape, is still cut where the depth along the hand axis steps
+  /// back by at least this much, metres, from wrist_step_from_palm_radii on: a raised hand's forearm
+  /// runs behind it. The step is the first slab across the axis whose median lies this far behind the
+  /// mean of the two slabs before it, and so does the next slab; the cut goes just before it. Metric
+  /// depth only. 0 = off (the default here; the segmenter's hands use 0.008, not those of a dataset's
+  /// hand crop). [0, 0.2].
+  double wrist_step_m = 0;
+  double wrist_step_from_palm_radii = 1.0;  ///< See wrist_step_m; [0, 4].
+  /// See wrist_step_m: the cut removes at most this many palm radii of the mask's length, a stub of
+  /// forearm; a longer part at another depth is a finger (a y's thumb or little finger held out
+  /// along the axis). [0, 4].
+  double wrist_step_max_removed_palm_radii = 1.0;
   double min_forearm_palm_radii = 0.3;  ///< No cut (wrist_found = false) when the mask extends less than
                                         ///< this beyond the cut line and the forearm side is known (an arm
                                         ///< hint, or the mask touches the frame border); >= 0.

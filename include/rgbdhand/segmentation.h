@@ -222,8 +222,11 @@ struct SegmentationParams {
   /// De-noising, palm centre and wrist cut (hand_shape.h). A frame's hands are far and small, their
   /// fingers merge, and their masks end where the region ends, so the wrist is cut where the mask
   /// narrows and the palm centre placed from the wrist (mean IoU +0.01..0.03, median palm error
-  /// -1..-7 mm on the synthetic sets); dataset crops keep HandShapeParams' own defaults.
-  HandShapeParams shape{.palm_center_from_wrist_palm_radii = 1.1, .wrist_narrowing_fraction = 0.7};
+  /// -1..-7 mm on the synthetic sets), then moved to the wrist's crease in depth, or, for a stub of
+  /// forearm behind a raised hand, to where the depth steps back (mean IoU +0.013..0.017; not for a
+  /// dataset's hand crop); dataset crops through DescribeHand keep HandShapeParams' own defaults.
+  HandShapeParams shape{.palm_center_from_wrist_palm_radii = 1.1, .wrist_narrowing_fraction = 0.7, .wrist_crease_m = 0.003,
+                        .wrist_step_m = 0.008};
   int fill_edge_holes_px = 1;      ///< Depth holes within this distance of a region join it (silhouette losses); 0..5.
   /// How the edge holes are reached: 8 = square neighbourhood (chessboard distance), 4 = diamond
   /// (city-block). 4 leaves out the background's rim that 8 takes in at the corners, so masks are

@@ -157,6 +157,12 @@ void Visit(V& v, HandShapeParams& p) {
   v.Field("wrist_cut_palm_radii", p.wrist_cut_palm_radii);
   v.Field("wrist_narrowing_fraction", p.wrist_narrowing_fraction);
   v.Field("wrist_cut_max_palm_radii", p.wrist_cut_max_palm_radii);
+  v.Field("wrist_crease_m", p.wrist_crease_m);
+  v.Field("wrist_crease_before_palm_radii", p.wrist_crease_before_palm_radii);
+  v.Field("wrist_crease_beyond_palm_radii", p.wrist_crease_beyond_palm_radii);
+  v.Field("wrist_step_m", p.wrist_step_m);
+  v.Field("wrist_step_from_palm_radii", p.wrist_step_from_palm_radii);
+  v.Field("wrist_step_max_removed_palm_radii", p.wrist_step_max_removed_palm_radii);
   v.Field("min_forearm_palm_radii", p.min_forearm_palm_radii);
   v.Field("min_forearm_palm_radii_unhinted", p.min_forearm_palm_radii_unhinted);
 }

@@ -82,7 +82,9 @@ struct PersonView {
 class Segmentation {
  public:
   Segmentation(const SegmentationParams& p, const RgbdFrame& f, const cv::Mat& skin_color)
-      : p_(p), frame_(f), depth_(f.depth), skin_color_(skin_color) {
+      : p_(p), frame_(f), depth_(f.depth), skin_color_(skin_color), crop_shape_(p.shape) {
+    crop_shape_.wrist_crease_m = 0;
+    crop_shape_.wrist_step_m = 0;
     s_.metric = f.depth_unit_m > 0;
     s_.unit_m = f.depth_unit_m;
     s_.k = f.calibration.depth;
@@ -625,7 +627,7 @@ class Segmentation {
     // The reported centre is the palm mask's, measured for the hand kept only, and set last: the
     // rules above were made with the mask's.
     if (!later.palm_mask.empty()) {
-      if (const auto hp = internal::DescribePalm(later.palm_mask, later.roi, Depth(), p_.shape, later.arm_hint)) {
+      if (const auto hp = internal::DescribePalm(later.palm_mask, later.roi, Depth(), ShapeFor(cand), later.arm_hint)) {
         h->palm_center_px = hp->palm_center_px;
         h->palm_center_m = hp->palm_center_m;
       }
@@ -645,6 +647,12 @@ class Segmentation {
   };
 
   HandDepth Depth() const { return {depth_, s_.metric ? s_.unit_m : 0.0, s_.k}; }
+
+  // The shape rules for a candidate: a stand-in person (a dataset's hand crop) goes without the
+  // wrist's depth cues (HandShapeParams::wrist_crease_m, wrist_step_m). On the ASL crops they moved
+  // the cut into the forearm at creases no deeper than the depth's 1 mm steps, and cut at a step on
+  // the fingers' side (docs/segmentation.md).
+  const HandShapeParams& ShapeFor(const HandCandidate& c) const { return c.full_size_person ? p_.shape : crop_shape_; }
 
   // The sphere's centre moved so that it holds the palm disc out to the fixed wrist cut
   // (SphereParams::hold_palm; sphere methods, metric depth, person-sized layers), or nullopt when it
@@ -686,7 +694,7 @@ class Segmentation {
     // (Not for a stand-in person such as a hand crop, whose hand fills the frame.)
     if (cand.full_size_person && p_.method != SegmentMethod::kGrow && reg.exit_sectors > p_.candidates.max_exit_sectors)
       return std::nullopt;
-    std::optional<HandObservation> h = DescribeHand(reg.mask, reg.roi, Depth(), p_.shape, reg.arm_hint);
+    std::optional<HandObservation> h = DescribeHand(reg.mask, reg.roi, Depth(), ShapeFor(cand), reg.arm_hint);
     if (rough) *rough = reg;
     if (!h || !HandLike(*h)) return std::nullopt;
     h->person_id = cand.person_id;
@@ -986,6 +994,7 @@ class Segmentation {
   const cv::Mat& depth_;
   const cv::Mat& skin_color_;
   DepthScale s_;
+  HandShapeParams crop_shape_;  // p_.shape for a stand-in person (ShapeFor)
   cv::Mat labels_;
 };
 
