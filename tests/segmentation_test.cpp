@@ -841,6 +841,33 @@ SkinScene MakeSkinScene() {
   return s;
 }
 
+// A raised hand whose forearm hangs down in front of the body, the elbow low: the forearm's lower
+// half lies more than 0.35 m from the hand's fingertips, and with the first hand's arm grown only
+// that far the second search took the forearm and elbow for a second hand (`synth --seed 5 --hands
+// 1 --people 1`, frames 46-66, 108-120, 162-174). Grown to the elbow, one hand is reported.
+TEST(SegmentationCandidates, SecondHandIsNotTheFirstOnesForearm) {
+  SynthParams p;
+  p.frames = 200;
+  p.hands_per_person = 1;
+  p.people = 1;
+  RgbdCalibration calibration = PresetCalibration(CameraPreset::kKinectV2);
+  calibration.color = ScaleIntrinsics(calibration.color, {480, 270});
+  const SynthSequence seq(p, calibration, 5);
+  SegmentationParams short_arm;
+  short_arm.candidates.arm_exclusion_m = 0.35;
+  const HandSegmenter seg(SegmentationParams{}), before(short_arm);
+  for (int i : {60, 115, 168}) {
+    const SynthFrame f = seq.Render(i);
+    ASSERT_EQ(f.ground_truth.hands.size(), 1u);
+    const SegmentationResult r = seg.Segment(f.frame);
+    EXPECT_EQ(r.hands.size(), 1u) << "frame " << i;
+    Match m;
+    Score(f, r, m);
+    EXPECT_EQ(m.found, 1) << "frame " << i;
+    EXPECT_EQ(before.Segment(f.frame).hands.size(), 2u) << "frame " << i << ": the forearm as a second hand";
+  }
+}
+
 TEST(SegmentationCandidates, NearestSkinPointSkipsNearerNonSkinAndFartherSkin) {
   const SkinScene s = MakeSkinScene();
   SegmentationParams p;

@@ -107,8 +107,9 @@ struct CandidateParams {
   double second_protrusion_m = 0.06; ///< The second hand of a person: this much in front, metres; >= 0.
   int max_attempts = 3;              ///< Candidates tried per person for its first hand (the next nearest
                                      ///< point after a region that is not hand-like); 1..10.
-  double arm_exclusion_m = 0.35;     ///< The second hand is not on the first one's arm: the arm grown from
-                                     ///< the first hand over smooth depth within this radius, metres; > 0.
+  double arm_exclusion_m = 0.5;      ///< The second hand is not on the first one's arm: the arm grown from
+                                     ///< the first hand over smooth depth within this radius, metres, out
+                                     ///< to the elbow (fingertip to elbow is about 0.45 m); > 0.
   double arm_end_gap_m = 0.12;       ///< Metric: a candidate (either hand) moves to the end of its arm when that
                                      ///< end is this much farther from the body's centre; > 0.
   double max_below_top_m = 0.8;      ///< Metric: a hand is at most this far below the top of its person
