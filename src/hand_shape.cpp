@@ -363,7 +363,7 @@ Narrowing WristNarrowing(const cv::Mat& work, const PalmCenter& palm, cv::Point2
 /// and how many readings each has. `to_image` maps `work` to depth-image coordinates.
 struct SlabDepths {
   long first = 0;
-  std::vector<double> median;  ///< units; -1 = no reading
+  std::vector<double> median;  ///< units; valid where readings > 0
   std::vector<int> readings;
   bool Has(long t, int min_readings) const {
     return t >= first && t < first + static_cast<long>(median.size()) && readings[static_cast<size_t>(t - first)] >= min_readings;
@@ -383,7 +383,7 @@ SlabDepths DepthsAlong(const cv::Mat& work, const cv::Mat& depth, cv::Point2d to
                        cv::Point2d forearm, long first, long count) {
   SlabDepths s;
   s.first = first;
-  s.median.assign(static_cast<size_t>(std::max(0L, count)), -1);
+  s.median.assign(static_cast<size_t>(std::max(0L, count)), 0);
   s.readings.assign(s.median.size(), 0);
   if (count <= 0) return s;
   // In each row the slabs' band is one run of columns: t = (c - cx) fx + (r - cy) fy within
@@ -431,6 +431,8 @@ SlabDepths DepthsAlong(const cv::Mat& work, const cv::Mat& depth, cv::Point2d to
 constexpr int kSlabMinReadings = 3;
 /// Slabs on each side of a wrist crease it is compared with.
 constexpr int kWristCreaseSide = 2;
+/// Slabs before a step of the forearm it is compared with.
+constexpr int kWristStepBefore = 2;
 
 /// The wrist crease (HandShapeParams::wrist_crease_m): the slab in [cut_t - before, cut_t + beyond]
 /// palm radii (not past the mask's last slab) whose median lies farthest behind the mean of the
@@ -458,10 +460,10 @@ double WristCrease(const cv::Mat& work, const cv::Mat& depth, cv::Point2d to_ima
 }
 
 /// The forearm behind the hand (HandShapeParams::wrist_step_m): the first slab from `from_radii`
-/// palm radii to the mask's end whose median lies at least `step_units` behind the mean of the two
-/// slabs before it, and so does the next slab when it has a reading; the cut goes just before it.
-/// A cut would remove at most `max_removed_radii` palm radii of the mask's length (a stub of
-/// forearm); the first step is not searched nearer. nullopt when there is none.
+/// palm radii to the mask's end whose median lies at least `step_units` behind the mean of the
+/// kWristStepBefore slabs before it, and so does the next slab when it has a reading; the cut goes
+/// just before it. A cut would remove at most `max_removed_radii` palm radii of the mask's length
+/// (a stub of forearm); the first step is not searched nearer. nullopt when there is none.
 std::optional<double> WristStep(const cv::Mat& work, const cv::Mat& depth, cv::Point2d to_image, const PalmCenter& palm,
                                 cv::Point2d forearm, double extent, double from_radii, double max_removed_radii,
                                 double step_units) {
@@ -469,10 +471,11 @@ std::optional<double> WristStep(const cv::Mat& work, const cv::Mat& depth, cv::P
       std::ceil(std::max(from_radii * palm.radius_px, extent - max_removed_radii * palm.radius_px + 0.5)));
   const long hi = static_cast<long>(std::floor(extent));
   if (hi < lo) return std::nullopt;
-  const SlabDepths s = DepthsAlong(work, depth, to_image, palm.px, forearm, lo - 2, hi - lo + 4);
+  const SlabDepths s = DepthsAlong(work, depth, to_image, palm.px, forearm, lo - kWristStepBefore,
+                                   hi - lo + 2 + kWristStepBefore);  // up to the slab after hi
   for (long t = lo; t <= hi; ++t) {
     if (!s.Has(t, kSlabMinReadings)) continue;
-    const auto before = s.Mean(t - 2, t - 1, kSlabMinReadings);
+    const auto before = s.Mean(t - kWristStepBefore, t - 1, kSlabMinReadings);
     if (!before || s.At(t) - *before < step_units) continue;
     if (s.Has(t + 1, 1) && s.At(t + 1) - *before < step_units) continue;
     return t - 0.5;
@@ -609,27 +612,12 @@ std::vector<std::string> HandShapeParams::Validate() const {
     errors.push_back("palm_center_wrist_shift_palm_radii must be in [0, 1] (got " +
                      std::to_string(palm_center_wrist_shift_palm_radii) + ")");
   }
-  if (!(wrist_crease_m >= 0 && wrist_crease_m <= 0.05)) {
-    errors.push_back("wrist_crease_m must be in [0, 0.05] (got " + std::to_string(wrist_crease_m) + ")");
-  }
-  if (!(wrist_crease_before_palm_radii >= 0 && wrist_crease_before_palm_radii <= 2)) {
-    errors.push_back("wrist_crease_before_palm_radii must be in [0, 2] (got " +
-                     std::to_string(wrist_crease_before_palm_radii) + ")");
-  }
-  if (!(wrist_crease_beyond_palm_radii >= 0 && wrist_crease_beyond_palm_radii <= 2)) {
-    errors.push_back("wrist_crease_beyond_palm_radii must be in [0, 2] (got " +
-                     std::to_string(wrist_crease_beyond_palm_radii) + ")");
-  }
-  if (!(wrist_step_m >= 0 && wrist_step_m <= 0.2)) {
-    errors.push_back("wrist_step_m must be in [0, 0.2] (got " + std::to_string(wrist_step_m) + ")");
-  }
-  if (!(wrist_step_max_removed_palm_radii >= 0 && wrist_step_max_removed_palm_radii <= 4)) {
-    errors.push_back("wrist_step_max_removed_palm_radii must be in [0, 4] (got " +
-                     std::to_string(wrist_step_max_removed_palm_radii) + ")");
-  }
-  if (!(wrist_step_from_palm_radii >= 0 && wrist_step_from_palm_radii <= 4)) {
-    errors.push_back("wrist_step_from_palm_radii must be in [0, 4] (got " + std::to_string(wrist_step_from_palm_radii) + ")");
-  }
+  internal::Range(errors, "wrist_crease_m", wrist_crease_m, 0, 0.05);
+  internal::Range(errors, "wrist_crease_before_palm_radii", wrist_crease_before_palm_radii, 0, 2);
+  internal::Range(errors, "wrist_crease_beyond_palm_radii", wrist_crease_beyond_palm_radii, 0, 2);
+  internal::Range(errors, "wrist_step_m", wrist_step_m, 0, 0.2);
+  internal::Range(errors, "wrist_step_max_removed_palm_radii", wrist_step_max_removed_palm_radii, 0, 4);
+  internal::Range(errors, "wrist_step_from_palm_radii", wrist_step_from_palm_radii, 0, 4);
   if (!(min_forearm_palm_radii >= 0)) {
     errors.push_back("min_forearm_palm_radii must be >= 0 (got " + std::to_string(min_forearm_palm_radii) + ")");
   }
