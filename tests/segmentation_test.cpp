@@ -855,6 +855,7 @@ TEST(SegmentationCandidates, SecondHandIsNotTheFirstOnesForearm) {
   const SynthSequence seq(p, calibration, 5);
   SegmentationParams short_arm;
   short_arm.candidates.arm_exclusion_m = 0.35;
+  short_arm.candidates.second_shadow_m = 0;  // the arm's exclusion alone (the shadow rule catches these too)
   const HandSegmenter seg(SegmentationParams{}), before(short_arm);
   for (int i : {60, 115, 168}) {
     const SynthFrame f = seq.Render(i);
@@ -866,6 +867,38 @@ TEST(SegmentationCandidates, SecondHandIsNotTheFirstOnesForearm) {
     EXPECT_EQ(m.found, 1) << "frame " << i;
     EXPECT_EQ(before.Segment(f.frame).hands.size(), 2u) << "frame " << i << ": the forearm as a second hand";
   }
+}
+
+// A raised hand whose upper arm and elbow lie beside and behind its forearm: the nearest point left
+// after the first hand's arm is excluded is that forearm's noisy rim or the arm just behind it, and
+// the region around it passed as a second hand (`synth --seed 7 --hands 1 --people 1`, frames 13,
+// 16, 185, 187, 193). With the candidate passed over (CandidateParams::second_shadow_m), one hand.
+TEST(SegmentationCandidates, SecondHandIsNotJustBehindTheFirstOnesForearm) {
+  SynthParams p;
+  p.frames = 200;
+  p.hands_per_person = 1;
+  p.people = 1;
+  RgbdCalibration calibration = PresetCalibration(CameraPreset::kKinectV2);
+  calibration.color = ScaleIntrinsics(calibration.color, {480, 270});
+  const SynthSequence seq(p, calibration, 7);
+  SegmentationParams off;
+  off.candidates.second_shadow_m = 0;
+  const HandSegmenter seg(SegmentationParams{}), before(off);
+  int two_before = 0;
+  for (int i : {13, 16, 187, 193}) {
+    const SynthFrame f = seq.Render(i);
+    ASSERT_EQ(f.ground_truth.hands.size(), 1u);
+    const SegmentationResult r = seg.Segment(f.frame);
+    EXPECT_EQ(r.hands.size(), 1u) << "frame " << i;
+    Match m;
+    Score(f, r, m);
+    EXPECT_EQ(m.found, 1) << "frame " << i;
+    two_before += before.Segment(f.frame).hands.size() == 2u ? 1 : 0;
+  }
+  EXPECT_GE(two_before, 3) << "without the rule the arm is a second hand";
+  const auto problems = CandidateParams{.second_shadow_m = -0.01}.Validate();
+  ASSERT_EQ(problems.size(), 1u);
+  EXPECT_NE(problems[0].find("second_shadow_m"), std::string::npos) << problems[0];
 }
 
 TEST(SegmentationCandidates, NearestSkinPointSkipsNearerNonSkinAndFartherSkin) {

@@ -110,6 +110,10 @@ struct CandidateParams {
   double arm_exclusion_m = 0.5;      ///< The second hand is not on the first one's arm: the arm grown from
                                      ///< the first hand over smooth depth within this radius, metres, out
                                      ///< to the elbow (fingertip to elbow is about 0.45 m); > 0.
+  double second_shadow_m = 0.03;     ///< Metric: no second hand when its candidate has a pixel of the first
+                                     ///< hand's front part (hand and forearm) within this radius and this
+                                     ///< much nearer: it is the forearm's rim or the arm behind it, not a
+                                     ///< hand; 0 = off; 0..1.
   double arm_end_gap_m = 0.12;       ///< Metric: a candidate (either hand) moves to the end of its arm when that
                                      ///< end is this much farther from the body's centre; > 0.
   double max_below_top_m = 0.8;      ///< Metric: a hand is at most this far below the top of its person

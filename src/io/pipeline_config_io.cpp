@@ -224,6 +224,7 @@ void Visit(V& v, SegmentationParams& p) {
     v.Field("second_protrusion_m", q.second_protrusion_m);
     v.Field("max_attempts", q.max_attempts);
     v.Field("arm_exclusion_m", q.arm_exclusion_m);
+    v.Field("second_shadow_m", q.second_shadow_m);
     v.Field("arm_end_gap_m", q.arm_end_gap_m);
     v.Field("max_below_top_m", q.max_below_top_m);
     v.Field("separation_m", q.separation_m);

@@ -867,6 +867,26 @@ class Segmentation {
     return img & whole;
   }
 
+  // Whether a pixel of `front` (the first hand's front part, covering `roi` of the person's box)
+  // lies within CandidateParams::second_shadow_m of candidate c in the image (at its depth) and at
+  // least that much nearer the camera: c is just behind the first hand or its forearm. Metric depth.
+  bool BehindFront(const PersonView& view, const cv::Mat& front, cv::Rect roi, const HandCandidate& c) const {
+    const double radius_m = p_.candidates.second_shadow_m;
+    const int rp = std::max(1, int(std::lround(s_.Pixels(radius_m, 0.01, c.depth_units))));
+    const cv::Point q = c.px - view.person->bbox_px.tl();
+    const double limit = c.depth_units - s_.Units(radius_m, 3);
+    const cv::Rect box = cv::Rect(q.x - rp, q.y - rp, 2 * rp + 1, 2 * rp + 1) & roi;
+    for (int r = box.y; r < box.br().y; ++r) {
+      const uint16_t* d = view.robust.ptr<uint16_t>(r);
+      const uint8_t* m = front.ptr<uint8_t>(r - roi.y);
+      for (int col = box.x; col < box.br().x; ++col) {
+        const int dr = r - q.y, dc = col - q.x;
+        if (m[col - roi.x] && d[col] && d[col] < limit && dr * dr + dc * dc <= rp * rp) return true;
+      }
+    }
+    return false;
+  }
+
   void HandsOfPerson(const Person& person, SegmentationResult& out) {
     const PersonView view = MakeView(person);
     const cv::Mat skin = SkinOfPerson(person);
@@ -908,7 +928,11 @@ class Segmentation {
     // The first hand's front part (hand and forearm, small gaps closed).
     const FrontParts& cc = FrontComponents(view, person.depth_units - std::min(protrusion, second_protrusion));
     const cv::Point f = first->px - person.bbox_px.tl();
-    if (const int own = cc.At(f); own > 0) excluded(cc.roi).setTo(255, cc.labels == own);
+    cv::Mat own_front;  // the first hand's front part alone, over cc.roi (empty: none)
+    if (const int own = cc.At(f); own > 0) {
+      own_front = cc.labels == own;
+      excluded(cc.roi).setTo(255, own_front);
+    }
     {
       // The first hand's arm: grown from it over smooth depth, within the arm radius.
       const double step = s_.Units(p_.grow.step_m, p_.grow.step_units);
@@ -971,6 +995,15 @@ class Segmentation {
       }
     }
     std::optional<HandCandidate> second = Nearest(view, excluded, skin, true, second_protrusion);
+    // Not just behind the first hand's front part: the nearest point left beside a forearm is often
+    // the forearm's own rim (its readings too noisy to join the front part) or the upper arm and
+    // elbow behind it (`synth --seed 7 --hands 1 --people 1`, frames 13, 16, 185, 187, 193), and
+    // the region around it passed as a hand. Such a person has no second hand. (Trying the next
+    // nearest point instead found no hand more on the twelve sets of docs/segmentation.md, and one
+    // more false one.)
+    if (second && s_.metric && !own_front.empty() && cp.second_shadow_m > 0 &&
+        BehindFront(view, own_front, cc.roi, *second))
+      second.reset();
     // The second hand's nearest point can be its forearm too (a hand raised beside the head, the
     // forearm leaning towards the camera): the same move to the arm's end as the first's. Its front
     // part is not the first hand's (that one is excluded above), so the end is not the first hand.

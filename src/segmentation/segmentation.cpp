@@ -107,6 +107,7 @@ std::vector<std::string> CandidateParams::Validate() const {
   Positive(e, "max_below_top_m", max_below_top_m);
   Positive(e, "arm_end_gap_m", arm_end_gap_m);
   Positive(e, "arm_exclusion_m", arm_exclusion_m);
+  Range(e, "second_shadow_m", second_shadow_m, 0, 1);
   Range(e, "max_attempts", max_attempts, 1, 10);
   Range(e, "separation_fraction", separation_fraction, 1e-6, 1);
   Range(e, "min_hand_px", min_hand_px, 1, 1e9);
