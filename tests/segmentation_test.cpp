@@ -841,30 +841,41 @@ SkinScene MakeSkinScene() {
   return s;
 }
 
+// A 200-frame set as `rgbdhand synth --frames 200 --seed SEED --hands HANDS --people PEOPLE
+// --color-size 480x270` makes it (frames are rendered one at a time, on demand).
+SynthSequence SeededSet(int hands, int people, uint64_t seed) {
+  SynthParams p;
+  p.frames = 200;
+  p.hands_per_person = hands;
+  p.people = people;
+  RgbdCalibration calibration = PresetCalibration(CameraPreset::kKinectV2);
+  calibration.color = ScaleIntrinsics(calibration.color, {480, 270});
+  return SynthSequence(p, calibration, seed);
+}
+
+// Frame i of a one-hand scene: the segmenter reports that hand and no other.
+void ExpectTheOneHandAlone(const HandSegmenter& seg, const SynthFrame& f, int i) {
+  ASSERT_EQ(f.ground_truth.hands.size(), 1u) << "frame " << i;
+  const SegmentationResult r = seg.Segment(f.frame);
+  EXPECT_EQ(r.hands.size(), 1u) << "frame " << i;
+  Match m;
+  Score(f, r, m);
+  EXPECT_EQ(m.found, 1) << "frame " << i;
+}
+
 // A raised hand whose forearm hangs down in front of the body, the elbow low: the forearm's lower
 // half lies more than 0.35 m from the hand's fingertips, and with the first hand's arm grown only
 // that far the second search took the forearm and elbow for a second hand (`synth --seed 5 --hands
 // 1 --people 1`, frames 46-66, 108-120, 162-174). Grown to the elbow, one hand is reported.
 TEST(SegmentationCandidates, SecondHandIsNotTheFirstOnesForearm) {
-  SynthParams p;
-  p.frames = 200;
-  p.hands_per_person = 1;
-  p.people = 1;
-  RgbdCalibration calibration = PresetCalibration(CameraPreset::kKinectV2);
-  calibration.color = ScaleIntrinsics(calibration.color, {480, 270});
-  const SynthSequence seq(p, calibration, 5);
+  const SynthSequence seq = SeededSet(1, 1, 5);
   SegmentationParams short_arm;
   short_arm.candidates.arm_exclusion_m = 0.35;
   short_arm.candidates.second_shadow_m = 0;  // the arm's exclusion alone (the shadow rule catches these too)
   const HandSegmenter seg(SegmentationParams{}), before(short_arm);
   for (int i : {60, 115, 168}) {
     const SynthFrame f = seq.Render(i);
-    ASSERT_EQ(f.ground_truth.hands.size(), 1u);
-    const SegmentationResult r = seg.Segment(f.frame);
-    EXPECT_EQ(r.hands.size(), 1u) << "frame " << i;
-    Match m;
-    Score(f, r, m);
-    EXPECT_EQ(m.found, 1) << "frame " << i;
+    ExpectTheOneHandAlone(seg, f, i);
     EXPECT_EQ(before.Segment(f.frame).hands.size(), 2u) << "frame " << i << ": the forearm as a second hand";
   }
 }
@@ -874,25 +885,14 @@ TEST(SegmentationCandidates, SecondHandIsNotTheFirstOnesForearm) {
 // the region around it passed as a second hand (`synth --seed 7 --hands 1 --people 1`, frames 13,
 // 16, 185, 187, 193). With the candidate passed over (CandidateParams::second_shadow_m), one hand.
 TEST(SegmentationCandidates, SecondHandIsNotJustBehindTheFirstOnesForearm) {
-  SynthParams p;
-  p.frames = 200;
-  p.hands_per_person = 1;
-  p.people = 1;
-  RgbdCalibration calibration = PresetCalibration(CameraPreset::kKinectV2);
-  calibration.color = ScaleIntrinsics(calibration.color, {480, 270});
-  const SynthSequence seq(p, calibration, 7);
+  const SynthSequence seq = SeededSet(1, 1, 7);
   SegmentationParams off;
   off.candidates.second_shadow_m = 0;
   const HandSegmenter seg(SegmentationParams{}), before(off);
   int two_before = 0;
   for (int i : {13, 16, 187, 193}) {
     const SynthFrame f = seq.Render(i);
-    ASSERT_EQ(f.ground_truth.hands.size(), 1u);
-    const SegmentationResult r = seg.Segment(f.frame);
-    EXPECT_EQ(r.hands.size(), 1u) << "frame " << i;
-    Match m;
-    Score(f, r, m);
-    EXPECT_EQ(m.found, 1) << "frame " << i;
+    ExpectTheOneHandAlone(seg, f, i);
     two_before += before.Segment(f.frame).hands.size() == 2u ? 1 : 0;
   }
   EXPECT_GE(two_before, 3) << "without the rule the arm is a second hand";
