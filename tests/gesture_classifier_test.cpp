@@ -260,14 +260,17 @@ TEST(GestureCli, FingertipsDumpFolderIsMadeFirst) {
   EXPECT_TRUE(std::filesystem::is_directory(dir / "new" / "dump"));
 }
 
+// `eval fingertips --train-frames 0 --json ARGS`: its JSON object (the run must succeed).
+nlohmann::json RunTipsJson(const std::string& args) {
+  const test::CliResult r = test::RunCli("--quiet eval fingertips --train-frames 0 --json " + args);
+  EXPECT_EQ(r.code, 0) << r.out;
+  return nlohmann::json::parse(r.out.substr(r.out.find('{')));
+}
+
 // `eval fingertips --test-sequences N` takes its frames from N sequences, seeds --seed, +1, ...
 // (one sequence draws one hand pose): 6 frames of 3 sequences are the hands of 2 frames of each.
 TEST(GestureCli, FingertipsTestSequencesSplitTheFramesOverSeeds) {
-  const auto Run = [](const std::string& args) {
-    const test::CliResult r = test::RunCli("--quiet eval fingertips --train-frames 0 --json " + args);
-    EXPECT_EQ(r.code, 0) << r.out;
-    return nlohmann::json::parse(r.out.substr(r.out.find('{')));
-  };
+  const auto Run = RunTipsJson;
   const nlohmann::json all = Run("--frames 6 --test-sequences 3 --seed 40");
   EXPECT_EQ(all["test_sequences"].get<int>(), 3);
   int hands = 0, skipped = 0;
@@ -279,6 +282,21 @@ TEST(GestureCli, FingertipsTestSequencesSplitTheFramesOverSeeds) {
   EXPECT_GT(hands, 0);
   EXPECT_EQ(all["hands"].get<int>(), hands);
   EXPECT_EQ(all["skipped"].get<int>(), skipped);
+}
+
+// Issue 6: hands nearer than the Kinect v2's range (wrist at 0.3..0.4 m: no depth readings) are left
+// out of `eval fingertips` as not seen, rather than evaluated from their ground-truth silhouettes
+// (their tips had no metres and counted as false ones); hands in range are not.
+TEST(GestureCli, FingertipsLeaveOutHandsTheSensorDoesNotSee) {
+  const auto Run = [](const std::string& args) { return RunTipsJson("--frames 3 --test-sequences 1 " + args); };
+  const nlohmann::json near = Run("--seed 3 --min-depth 0.3 --max-depth 0.35");
+  EXPECT_EQ(near["hands"].get<int>(), 0);
+  EXPECT_GT(near["skipped_unseen"].get<int>(), 0);
+  EXPECT_EQ(near["tip_precision"].get<double>(), 0.0);
+  const nlohmann::json in_range = Run("--seed 3 --min-depth 0.7 --max-depth 0.8");
+  EXPECT_GT(in_range["hands"].get<int>(), 0);
+  EXPECT_EQ(in_range["skipped_unseen"].get<int>(), 0);
+  EXPECT_TRUE(in_range.contains("tips_clipped") && in_range.contains("tips_at_unobservable"));
 }
 
 // `curve --crop` on a designed silhouette writes the curve and finds its fingers; a crop too small

@@ -188,6 +188,57 @@ TEST(GestureFingertips, MetricTipIsBackProjected) {
   EXPECT_NEAR(t.angle_deg, 95, 3);
 }
 
+// Issue 6: a hole in the depth at the tip (or a tip nearer than the sensor's range) takes the depth of
+// the finger behind it instead of leaving the tip without metres.
+TEST(GestureFingertips, TipWithoutReadingTakesItsFingersDepth) {
+  DesignedHand d;
+  d.finger_angles_deg = {95};
+  const HandObservation h = MakeDesignedHand(d);
+  HandDepth depth;
+  depth.depth = cv::Mat(d.size, CV_16UC1, cv::Scalar(800));
+  depth.depth_unit_m = 0.001;
+  depth.intrinsics.fx = depth.intrinsics.fy = 500;
+  depth.intrinsics.cx = depth.intrinsics.cy = 160;
+  const Fingertip tip = AddFingertips(h, depth).fingertips.at(0);
+  // The finger's end at 0.7 m, and no reading within 7 px of the tip.
+  depth.depth(cv::Rect(0, 0, d.size.width, cvRound(tip.px.y) + 14)).setTo(cv::Scalar(700));
+  cv::circle(depth.depth, cv::Point(cvRound(tip.px.x), cvRound(tip.px.y)), 7, cv::Scalar(0), cv::FILLED);
+  const HandObservation out = AddFingertips(h, depth);
+  ASSERT_EQ(out.fingertips.size(), 1u);
+  EXPECT_NEAR(out.fingertips[0].m.z, 0.7, 1e-9);  // the finger's readings nearest the tip
+  EXPECT_NEAR(out.fingertips[0].px.x, tip.px.x, 1e-9);
+  EXPECT_FALSE(out.fingertips[0].clipped);
+  // A hand with no reading at all has no tip in metres.
+  depth.depth.setTo(cv::Scalar(0));
+  EXPECT_TRUE(std::isnan(AddFingertips(h, depth).fingertips.at(0).m.z));
+}
+
+// Issue 6: a finger that runs out of the image still counts, but its point on the border is marked
+// clipped (it is not the fingertip).
+TEST(GestureFingertips, FingerLeavingTheImageIsClipped) {
+  DesignedHand d;
+  d.finger_angles_deg = {95, 30};
+  d.finger_length_px = 95;
+  HandDepth depth;
+  depth.depth = cv::Mat(d.size, CV_16UC1, cv::Scalar(800));
+  depth.depth_unit_m = 0.001;
+  depth.intrinsics.fx = depth.intrinsics.fy = 500;
+  depth.intrinsics.cx = depth.intrinsics.cy = 160;
+  const HandObservation inside = AddFingertips(MakeDesignedHand(d), depth);
+  ASSERT_EQ(inside.finger_count, 2);
+  for (const Fingertip& t : inside.fingertips) EXPECT_FALSE(t.clipped) << t.px;
+  d.center.y = 80;  // the finger at 95 degrees now ends above the image (row 80 - 95 sin 95 < 0)
+  const HandObservation cut = AddFingertips(MakeDesignedHand(d), depth);
+  ASSERT_EQ(cut.finger_count, 2);
+  int clipped = 0;
+  for (const Fingertip& t : cut.fingertips) {
+    clipped += t.clipped;
+    if (t.clipped) EXPECT_LT(t.px.y, 1.0);
+    else EXPECT_NEAR(t.angle_deg, 30, 5);
+  }
+  EXPECT_EQ(clipped, 1);
+}
+
 TEST(GestureFemd, SelfDistanceIsZeroAndGrowsWithMissingFingers) {
   DesignedHand d;
   d.finger_angles_deg = {165, 125, 95, 65, 30};

@@ -632,8 +632,8 @@ void RunCurve(const CurveOptions& o, const GlobalOptions& g) {
 struct TipOptions {
   int frames = 1000;
   int test_sequences = 50;    // the evaluation frames come from this many sequences (seeds seed, seed + 1, ...)
-  int train_frames = 1800;    // rendered training frames in total
-  int train_sequences = 150;  // ... from this many sequences (seeds train_seed, train_seed + 1, ...)
+  int train_frames = 3600;    // rendered training frames in total
+  int train_sequences = 1200; // ... from this many sequences (seeds train_seed, train_seed + 1, ...)
   int train_stride = 3;       // every this many frames of each
   uint64_t seed = 7;
   uint64_t train_seed = 0;  // 0 = seed + 1000003
@@ -652,10 +652,16 @@ struct SynthHand {
   HandGroundTruth truth;
 };
 
+// Ground-truth hands left out of an evaluation, by reason.
+struct SkippedHands {
+  int transition = 0;  // in a gesture transition, tiny (< 50 px) or not described
+  int unseen = 0;      // fewer than half of the hand's pixels have a depth reading
+};
+
 // Renders frames 0, stride, 2 stride, ... (`frames` of them) of the sequence drawn from `seed` and
-// describes every hand not in a gesture transition (from its ground-truth mask).
+// describes every hand not in a gesture transition that the sensor sees (from its ground-truth mask).
 std::vector<SynthHand> RenderHands(const TipOptions& o, uint64_t seed, int frames, const GlobalOptions& g,
-                                   int* skipped, int stride = 1, bool progress = true) {
+                                   SkippedHands* skipped, int stride = 1, bool progress = true) {
   SynthParams sp;
   sp.frames = std::max(1, frames * stride);
   sp.pose_mode = o.pose == "person" ? PoseMode::kPerson : PoseMode::kFree;
@@ -672,14 +678,21 @@ std::vector<SynthHand> RenderHands(const TipOptions& o, uint64_t seed, int frame
     const HandDepth hd{f.frame.depth, f.frame.depth_unit_m, f.frame.calibration.depth};
     for (const HandGroundTruth& h : f.ground_truth.hands) {
       if (h.in_transition || h.mask_area_px < 50) {
-        ++*skipped;
+        ++skipped->transition;
         continue;
       }
       const cv::Mat mask = f.hand_mask == h.id;
       const cv::Rect box = cv::boundingRect(mask);
+      // A hand the sensor does not see: fewer than half of its pixels have a depth reading (on the
+      // Kinect v2, a hand tilted towards the camera with its wrist at 0.5 m is nearer than the
+      // range). Its ground-truth mask would still give a silhouette no segmenter could find.
+      if (2 * cv::countNonZero(mask(box) & (f.frame.depth(box) > 0)) < cv::countNonZero(mask(box))) {
+        ++skipped->unseen;
+        continue;
+      }
       const std::optional<HandObservation> obs = DescribeHand(mask(box), box, hd);
       if (!obs) {
-        ++*skipped;
+        ++skipped->transition;
         continue;
       }
       out.push_back({GestureInput{*obs, hd}, h});
@@ -690,12 +703,35 @@ std::vector<SynthHand> RenderHands(const TipOptions& o, uint64_t seed, int frame
   return out;
 }
 
+// A fingertip the depth camera sees: visible (in the image, not occluded) and within the sensor's
+// range (the Kinect v2 loses everything nearer than 0.5 m: a hand tilted towards the camera with its
+// wrist at 0.5 m has its fingertips there).
+bool Observable(const FingertipGroundTruth& g, const DepthNoiseParams& noise) {
+  return g.visible && (!noise.enabled || (g.position_m[2] >= noise.min_range_m && g.position_m[2] <= noise.max_range_m));
+}
+
+// A detected tip at an extended fingertip that is not observable (hidden, outside the image or the
+// sensor's range): within `tolerance` in 3D, or, without a depth for the tip, in the image at the
+// truth's depth. Such a detection is neither right nor wrong (the truth does not ask for it).
+bool AtUnobservableTip(const Fingertip& t, const HandGroundTruth& truth, const DepthNoiseParams& noise,
+                       double tolerance, double fx) {
+  for (const FingertipGroundTruth& g : truth.fingertips) {
+    if (!g.extended || Observable(g, noise)) continue;
+    if (std::isnan(t.m.x)) {
+      if (g.position_m[2] > 0 && cv::norm(t.px - cv::Point2d(g.pixel.col, g.pixel.row)) <= tolerance * fx / g.position_m[2]) return true;
+    } else if (cv::norm(cv::Vec3d(t.m.x, t.m.y, t.m.z) - g.position_m) <= tolerance) {
+      return true;
+    }
+  }
+  return false;
+}
+
 // How many test sequences there are: o.test_sequences, at most one per frame.
 int TestSequences(const TipOptions& o) { return std::max(1, std::min(o.test_sequences, o.frames)); }
 
 // The evaluation hands: o.frames consecutive frames split over TestSequences(o) sequences, seeds
 // o.seed, o.seed + 1, ... (one sequence draws one hand pose; one sequence alone is one pose).
-std::vector<SynthHand> RenderTestHands(const TipOptions& o, const GlobalOptions& g, int* skipped) {
+std::vector<SynthHand> RenderTestHands(const TipOptions& o, const GlobalOptions& g, SkippedHands* skipped) {
   const int sequences = TestSequences(o);
   if (sequences == 1) return RenderHands(o, o.seed, o.frames, g, skipped);
   std::vector<SynthHand> out;
@@ -746,10 +782,11 @@ void RunTips(const TipOptions& o, const GlobalOptions& g) {
   ApplyFeatureOptions(o.features, params);
   const auto kinds = ParseClassifiers(o.classifier);
   params.kind = kinds.at(0);
-  int skipped = 0;
+  SkippedHands skipped;
   const std::vector<SynthHand> hands = RenderTestHands(o, g, &skipped);
   Note(g, "test set: " + PoseSpread(hands));
-  int64_t tp = 0, fp = 0, fn = 0, count_ok = 0;
+  int64_t tp = 0, fp = 0, fn = 0, count_ok = 0, clipped = 0, unobservable = 0;
+  const DepthNoiseParams noise = SynthParams{}.noise;  // the test set's (RenderHands keeps the default)
   double ms = 0;
   std::map<int, std::array<int, 2>> count_table;  // truth count -> {ok, total}
   std::map<std::string, std::array<int, 2>> gesture_count_table;  // gesture -> {count ok, total}
@@ -761,10 +798,15 @@ void RunTips(const TipOptions& o, const GlobalOptions& g) {
     int extended = 0;
     for (const FingertipGroundTruth& t : sh.truth.fingertips) {
       extended += t.extended;
-      if (t.extended && t.visible) gt.push_back(t.position_m);
+      if (t.extended && Observable(t, noise)) gt.push_back(t.position_m);
     }
     std::vector<bool> used(gt.size(), false);
     for (const Fingertip& t : h.fingertips) {
+      // A finger that leaves the image has no tip to match (its point is on the border).
+      if (t.clipped) {
+        ++clipped;
+        continue;
+      }
       int best = -1;
       double best_d = o.tolerance_m;
       for (size_t k = 0; k < gt.size(); ++k) {
@@ -772,8 +814,13 @@ void RunTips(const TipOptions& o, const GlobalOptions& g) {
         const double d = cv::norm(cv::Vec3d(t.m.x, t.m.y, t.m.z) - gt[k]);
         if (d <= best_d) best_d = d, best = int(k);
       }
-      if (best >= 0) used[best] = true, ++tp;
-      else ++fp;
+      if (best >= 0) {
+        used[best] = true, ++tp;
+      } else if (AtUnobservableTip(t, sh.truth, noise, o.tolerance_m, sh.input.depth.intrinsics.fx)) {
+        ++unobservable;  // at an extended tip the truth does not ask for: not a false one
+      } else {
+        ++fp;
+      }
     }
     for (bool u : used) fn += !u;
     count_ok += h.finger_count == extended;
@@ -809,7 +856,7 @@ void RunTips(const TipOptions& o, const GlobalOptions& g) {
     // once (they only sway a little over time): a single training sequence teaches one pose. So the
     // training set comes from many short sequences, each from its own seed (none the test's), every
     // train_stride-th frame of each.
-    int skipped_train = 0;
+    SkippedHands skipped_train;
     std::vector<SynthHand> train;
     const uint64_t base = o.train_seed ? o.train_seed : o.seed + 1000003;
     const int sequences = std::max(1, std::min(o.train_sequences, o.train_frames));
@@ -855,7 +902,10 @@ void RunTips(const TipOptions& o, const GlobalOptions& g) {
     j["test_sequences"] = TestSequences(o);
     j["seed"] = o.seed;
     j["hands"] = hands.size();
-    j["skipped"] = skipped;
+    j["skipped"] = skipped.transition;
+    j["skipped_unseen"] = skipped.unseen;
+    j["tips_clipped"] = clipped;
+    j["tips_at_unobservable"] = unobservable;
     j["tip_precision"] = precision;
     j["tip_recall"] = recall;
     j["count_accuracy"] = count_acc;
@@ -866,11 +916,13 @@ void RunTips(const TipOptions& o, const GlobalOptions& g) {
     return;
   }
   std::printf("synthetic fingertips (%s, %d frames of %d sequences from seed %llu, %s pose %.2f..%.2f m, Kinect v2 noise): "
-              "%zu hands, %d skipped (in transition or not described)\n",
+              "%zu hands, %d skipped (in transition or not described), %d not seen (under half of the hand has depth)\n",
               ToString(params.fingers.method).c_str(), o.frames, TestSequences(o),
-              (unsigned long long)o.seed, o.pose.c_str(), o.min_depth_m, o.max_depth_m, hands.size(), skipped);
-  std::printf("tips: TP %lld FP %lld FN %lld  precision %.4f recall %.4f (within %.0f mm)\n", (long long)tp, (long long)fp,
-              (long long)fn, precision, recall, o.tolerance_m * 1000);
+              (unsigned long long)o.seed, o.pose.c_str(), o.min_depth_m, o.max_depth_m, hands.size(), skipped.transition, skipped.unseen);
+  std::printf("tips: TP %lld FP %lld FN %lld  precision %.4f recall %.4f (within %.0f mm of an extended tip the sensor "
+              "sees); not counted: %lld clipped by the image border, %lld at an extended tip it does not see\n",
+              (long long)tp, (long long)fp, (long long)fn, precision, recall, o.tolerance_m * 1000, (long long)clipped,
+              (long long)unobservable);
   std::printf("finger count accuracy %.4f;", count_acc);
   for (const auto& [k, v] : count_table) std::printf(" %d: %d/%d", k, v[0], v[1]);
   std::printf("\nfinger count by gesture:");
@@ -951,8 +1003,11 @@ void AddGestureCommands(CLI::App& app, const GlobalOptions& g) {
     CLI::App* cmd = EvalCommand(app)->add_subcommand(
         "fingertips",
         "Fingertips, finger counts and gestures on synthetic Kinect v2 frames (noise on) from the ground-truth hand "
-        "masks: tip precision / recall (a tip within --tolerance of an extended, visible ground-truth tip), count "
-        "accuracy, and the accuracy of a classifier trained on a disjoint synthetic sequence.");
+        "masks: tip precision / recall (a tip within --tolerance of an extended ground-truth tip that the sensor sees: "
+        "in the image, not occluded, within its range; a tip clipped by the image border or at an extended tip the "
+        "sensor does not see counts neither way), count accuracy, and the accuracy of a classifier trained on other "
+        "synthetic sequences. Hands in a gesture transition, and hands with a depth reading on fewer than half of "
+        "their pixels (nearer than the sensor's 0.5 m), are left out. docs/gestures.md.");
     cmd->add_option("--frames", o->frames, "Evaluation frames")->capture_default_str();
     cmd->add_option("--test-sequences", o->test_sequences,
                     "The evaluation frames come from this many sequences (seeds --seed, +1, ...), each drawing one hand "

@@ -25,6 +25,9 @@ struct Fingertip {
   double angle_deg = 0;                     ///< Around the palm centre, image frame: 0 = +x (right),
                                             ///< 90 = up in the image (-y).
   double length = 0;                        ///< From the palm circle, in palm radii.
+  /// The finger runs out of the image: `px` is where it meets the image border, not its tip (the
+  /// finger still counts; its tip is not seen).
+  bool clipped = false;
 };
 
 struct HandObservation {

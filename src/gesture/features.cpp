@@ -367,41 +367,63 @@ std::vector<FingerSegment> FindFingers(const CenterDistanceCurve& curve, const F
                                                    : FindFingersLasso(curve, params);
 }
 
+namespace {
+
+// Median of the valid depth readings (raw units) in the 5x5 window around q that lie inside the hand
+// mask; 0 when there are fewer than `min_count`.
+uint16_t MedianReadingNear(cv::Point2d q, const HandObservation& hand, const HandDepth& depth, size_t min_count,
+                           std::vector<uint16_t>& vals) {
+  vals.clear();
+  for (int dr = -2; dr <= 2; ++dr) {
+    for (int dc = -2; dc <= 2; ++dc) {
+      const int r = static_cast<int>(std::lround(q.y)) + dr, c = static_cast<int>(std::lround(q.x)) + dc;
+      if (r < 0 || c < 0 || r >= depth.depth.rows || c >= depth.depth.cols) continue;
+      const int mr = r - hand.bbox_px.y, mc = c - hand.bbox_px.x;
+      if (!hand.mask.empty() && (mr < 0 || mc < 0 || mr >= hand.mask.rows || mc >= hand.mask.cols ||
+                                 hand.mask.at<uint8_t>(mr, mc) == 0)) {
+        continue;
+      }
+      const uint16_t v = depth.depth.at<uint16_t>(r, c);
+      if (v > 0) vals.push_back(v);
+    }
+  }
+  if (vals.size() < std::max<size_t>(1, min_count)) return 0;
+  std::nth_element(vals.begin(), vals.begin() + vals.size() / 2, vals.end());
+  return vals[vals.size() / 2];
+}
+
+}  // namespace
+
 std::vector<Fingertip> MakeFingertips(const CenterDistanceCurve& curve, const std::vector<FingerSegment>& segments,
                                       const HandObservation& hand, const HandDepth& depth) {
   std::vector<Fingertip> tips;
   const bool metric = !depth.depth.empty() && depth.depth_unit_m > 0 && depth.depth.type() == CV_16UC1;
+  std::vector<uint16_t> vals;
+  vals.reserve(25);
   for (const FingerSegment& s : segments) {
     Fingertip t;
     t.px = s.tip_px;
     t.angle_deg = std::atan2(-(t.px.y - curve.center_px.y), t.px.x - curve.center_px.x) / kDeg;
     if (t.angle_deg < 0) t.angle_deg += 360;
     t.length = s.tip_distance - 1.0;
+    if (!depth.depth.empty()) {
+      // A tip on the image's outermost pixels is where the finger leaves the image.
+      t.clipped = t.px.x < 1.0 || t.px.y < 1.0 || t.px.x > depth.depth.cols - 2.0 || t.px.y > depth.depth.rows - 2.0;
+    }
     if (metric) {
       // Median of valid readings within 2 px of the tip that lie inside the hand mask; the contour
       // pixel itself often carries a mixed (edge) reading, so step 2 px towards the palm centre first.
+      // Without a reading there (a hole at the tip, a tip nearer than the sensor's range), the first
+      // window along the finger towards the palm centre, within one palm radius, with 3 readings.
       cv::Point2d dir = curve.center_px - t.px;
       const double len = cv::norm(dir);
-      const cv::Point2d q = len > 0 ? t.px + dir * (std::min(2.0, len) / len) : t.px;
-      std::vector<uint16_t> vals;
-      for (int dr = -2; dr <= 2; ++dr) {
-        for (int dc = -2; dc <= 2; ++dc) {
-          const int r = static_cast<int>(std::lround(q.y)) + dr, c = static_cast<int>(std::lround(q.x)) + dc;
-          if (r < 0 || c < 0 || r >= depth.depth.rows || c >= depth.depth.cols) continue;
-          const int mr = r - hand.bbox_px.y, mc = c - hand.bbox_px.x;
-          if (!hand.mask.empty() && (mr < 0 || mc < 0 || mr >= hand.mask.rows || mc >= hand.mask.cols ||
-                                     hand.mask.at<uint8_t>(mr, mc) == 0)) {
-            continue;
-          }
-          const uint16_t v = depth.depth.at<uint16_t>(r, c);
-          if (v > 0) vals.push_back(v);
-        }
+      if (len > 0) dir *= 1.0 / len;
+      const double reach = std::min(len, std::max(2.0, curve.radius_px));
+      uint16_t v = MedianReadingNear(t.px + dir * std::min(2.0, len), hand, depth, 1, vals);
+      for (double step = 3.0; v == 0 && step <= reach; step += 1.0) {
+        v = MedianReadingNear(t.px + dir * step, hand, depth, 3, vals);
       }
-      if (!vals.empty()) {
-        std::nth_element(vals.begin(), vals.begin() + vals.size() / 2, vals.end());
-        const double z = vals[vals.size() / 2] * depth.depth_unit_m;
-        t.m = BackProject(depth.intrinsics, t.px.x, t.px.y, z);
-      }
+      if (v > 0) t.m = BackProject(depth.intrinsics, t.px.x, t.px.y, v * depth.depth_unit_m);
     }
     tips.push_back(t);
   }

@@ -46,7 +46,8 @@ Json HandObject(const HandObservation& h, const HandJsonOptions& o, std::optiona
       tips.push_back({{"px", Pt(t.px, px)},
                       {"m", h.metric ? Pt3(t.m, m) : Json(nullptr)},
                       {"angle_deg", Num(t.angle_deg, 2)},
-                      {"length", Num(t.length, 3)}});
+                      {"length", Num(t.length, 3)},
+                      {"clipped", t.clipped}});
     }
     j["fingertips"] = std::move(tips);
     j["gesture"] = h.gesture;
