@@ -185,13 +185,16 @@ TEST(GestureFolds, StratifiedAndDeterministic) {
   EXPECT_THROW(StratifiedFolds(labels, 1, 0), InvalidArgument);
 }
 
-// Issue 6: the wide-split finger params are stored; a file written before them (no split_wide
-// key) loads with the split off, as it was trained.
+// Issue 6: the wide-split and touching-finger params are stored; a file written before them (no
+// split_wide or block_ratio key) loads with them off, as it was trained.
 TEST(GestureModelIo, Regression_6_WideSplitParamsRoundTripAndOldFilesKeepItOff) {
   GestureClassifierParams params;
   params.kind = GestureClassifierKind::kFemd;
   params.fingers.split_wide = true;
   params.fingers.finger_width = 0.5;
+  params.fingers.block_ratio = 0.7;
+  params.fingers.notch_depth = 0.07;
+  params.fingers.finger_width_m = 0.02;
   const TinySet train = MakeTinySet(1, 3);
   std::vector<GestureFeatures> feats;
   for (const GestureInput& in : train.inputs) feats.push_back(ComputeGestureFeatures(in, params));
@@ -200,13 +203,18 @@ TEST(GestureModelIo, Regression_6_WideSplitParamsRoundTripAndOldFilesKeepItOff) 
   const GestureModel loaded = LoadGestureModel(dir / "model.yml");
   EXPECT_TRUE(loaded.params.fingers.split_wide);
   EXPECT_DOUBLE_EQ(loaded.params.fingers.finger_width, 0.5);
+  EXPECT_DOUBLE_EQ(loaded.params.fingers.block_ratio, 0.7);
+  EXPECT_DOUBLE_EQ(loaded.params.fingers.notch_depth, 0.07);
+  EXPECT_DOUBLE_EQ(loaded.params.fingers.finger_width_m, 0.02);
   std::ifstream in(dir / "model.yml");
   std::string text, line;
   while (std::getline(in, line)) {
-    if (line.find("split_wide") == std::string::npos) text += line + "\n";
+    if (line.find("split_wide") == std::string::npos && line.find("block_ratio") == std::string::npos) text += line + "\n";
   }
   std::ofstream(dir / "old.yml") << text;
-  EXPECT_FALSE(LoadGestureModel(dir / "old.yml").params.fingers.split_wide);
+  const GestureModel old = LoadGestureModel(dir / "old.yml");
+  EXPECT_FALSE(old.params.fingers.split_wide);
+  EXPECT_EQ(old.params.fingers.block_ratio, 0.0);
 }
 
 TEST(GestureModelIo, MissingOrForeignFileFailsWithItsName) {

@@ -79,6 +79,31 @@ TEST_P(GestureCurveFingers, DiscWithNFingersGivesNPeaksAtTheirAngles) {
 }
 INSTANTIATE_TEST_SUITE_P(GestureCounts, GestureCurveFingers, ::testing::Values(0, 1, 2, 3, 4, 5));
 
+// Issue 6: the tips of touching fingers between two notches. Three touching fingers and a thumb:
+// the Lasso's rope hangs on the thumb alone; the block pass adds the touching fingers whose tips
+// stand between notches at least block_ratio as far out as the thumb's, each at a designed cap end.
+TEST(GestureTouchingFingers, TipsBetweenNotchesBesideAnAcceptedFinger) {
+  DesignedHand d;
+  d.finger_width_px = 18;
+  d.rotation_deg = 37;
+  d.touching_lengths_px = {88, 98, 94};
+  d.finger_angles_deg = {160};
+  const CenterDistanceCurve curve = ComputeCenterDistanceCurve(MakeDesignedHand(d));
+  ASSERT_EQ(FindFingers(curve, FingerParams{.block_ratio = 0}).size(), 1u);
+  const std::vector<FingerSegment> fingers = FindFingers(curve, FingerParams{});
+  EXPECT_GE(fingers.size(), 3u);
+  const cv::Point2d u = test::Dir(90 + d.rotation_deg), v(-u.y, u.x);
+  std::vector<cv::Point2d> ends = {d.center + d.finger_length_px * test::Dir(160 + d.rotation_deg)};
+  for (size_t k = 0; k < d.touching_lengths_px.size(); ++k) {
+    ends.push_back(d.center + ((double(k) - 1.0) * d.finger_width_px) * v + d.touching_lengths_px[k] * u);
+  }
+  for (const FingerSegment& s : fingers) {
+    double best = 1e9;
+    for (const cv::Point2d& e : ends) best = std::min(best, cv::norm(s.tip_px - e));
+    EXPECT_LE(best, d.finger_width_px) << s.tip_px;
+  }
+}
+
 // Issue 6: fingers held together (a flat hand, "four") make one wide pillar. With split_wide the
 // Lasso splits it by the finger width: a disc with N touching fingers counts N, each tip near its
 // finger's cap; without it the block is not counted as N.

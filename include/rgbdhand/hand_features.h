@@ -44,6 +44,7 @@ struct CenterDistanceCurve {
   bool walk_closed = false;  ///< No wrist cut: the walk is a closed loop.
   cv::Point2d center_px{0, 0};
   double radius_px = 0;
+  double metres_per_px = 0;      ///< At the hand (palm radius in metres / in px); 0 without metric depth.
   double wrist_angle_deg = 270;  ///< Image angle (0 = +x, 90 = up) of the wrist direction.
   bool empty() const { return distance.empty(); }
   /// Angle of bin i from the wrist direction, degrees.
@@ -92,6 +93,11 @@ struct FingerParams {
                                  ///< about a finger radius deep, a valley between spread fingers ~1); 0..1.
   double wide_base = 1.2;        ///< The wide sweep stops on a side where the contour comes nearer the
                                  ///< palm centre than this (palm radii): the block's root; 0..3.
+  /// Lasso, touching fingers: a peak left over is a finger when it reaches this fraction of the
+  /// farthest accepted tip and lies between two notches a finger's width apart (docs); 0 = off; 0..1.
+  double block_ratio = 0.85;
+  double notch_depth = 0.05;      ///< ... each notch this deep below the tip, palm radii; 0..1.
+  double finger_width_m = 0.018;  ///< A finger's width in metric depth, m; (0, 0.1].
   std::vector<std::string> Validate() const;
 };
 

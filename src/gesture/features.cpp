@@ -15,6 +15,7 @@ namespace {
 
 constexpr double kPi = std::numbers::pi;
 constexpr double kDeg = kPi / 180.0;
+constexpr double kMinNotchPx = 1.5;  // the touching-finger pass: a notch must be this deep in pixels
 
 double Wrap360(double a) {
   a = std::fmod(a, 360.0);
@@ -48,6 +49,9 @@ std::vector<std::string> FingerParams::Validate() const {
   if (!(wide_rope_length > rope_length && wide_rope_length <= 6)) p.push_back("wide_rope_length must be in (rope_length, 6]");
   if (!(wide_rise_eps >= 0 && wide_rise_eps <= 1)) p.push_back("wide_rise_eps must be in [0, 1]");
   if (!(wide_base >= 0 && wide_base <= 3)) p.push_back("wide_base must be in [0, 3]");
+  if (!(block_ratio >= 0 && block_ratio <= 1)) p.push_back("block_ratio must be in [0, 1]");
+  if (!(notch_depth >= 0 && notch_depth <= 1)) p.push_back("notch_depth must be in [0, 1]");
+  if (!(finger_width_m > 0 && finger_width_m <= 0.1)) p.push_back("finger_width_m must be in (0, 0.1]");
   return p;
 }
 
@@ -72,6 +76,7 @@ CenterDistanceCurve ComputeCenterDistanceCurve(const HandObservation& hand, cons
   const cv::Point2d c = hand.palm_center_px;
   curve.center_px = c;
   curve.radius_px = hand.palm_radius_px;
+  if (hand.metric && hand.palm_radius_m > 0) curve.metres_per_px = hand.palm_radius_m / hand.palm_radius_px;
   const int n_contour = static_cast<int>(contour.size());
 
   // The wrist direction and the arc to walk (from wrist_a to wrist_b, away from the cut).
@@ -257,17 +262,9 @@ std::vector<FingerSegment> FindFingersLasso(const CenterDistanceCurve& curve, co
     const double a = Wrap360(std::atan2(-(q.y - curve.center_px.y), q.x - curve.center_px.x) / kDeg - curve.wrist_angle_deg);
     return std::clamp(static_cast<int>(a / curve.step_deg), 0, bins - 1);
   };
-  for (int p : peaks) {
-    if (taken[p] || near_wrist(p)) continue;
-    int l = p, r = p;
-    sweep(p, params.rope_length, params.rise_eps, -1.0, l, r);
-    const cv::Point2d mid = 0.5 * (pt[idx(l)] + pt[idx(r)]);
-    const double length = cv::norm(pt[p] - mid) / curve.radius_px;
-    if (length < params.min_height) continue;
-    std::vector<cv::Point2f> poly;
-    for (int i = l; i <= r; ++i) poly.emplace_back(pt[idx(i)]);
-    const double area = cv::contourArea(poly) / (curve.radius_px * curve.radius_px);
-    if (area / length < params.min_mean_width * params.rope_length) continue;
+  // The finger on the walk l..r with its tip at peak p: the tip is the centroid of its points within
+  // tip_band of the peak; its points are taken (not swept again). The caller sets the area.
+  auto take_finger = [&](int l, int r, int p, double height) {
     FingerSegment s;
     s.walk_begin = idx(l);
     s.walk_end = idx(r);
@@ -279,7 +276,7 @@ std::vector<FingerSegment> FindFingersLasso(const CenterDistanceCurve& curve, co
     }
     s.tip_px = sum / std::max(1, m);
     s.tip_distance = d[p];
-    s.height = length;
+    s.height = height;
     s.tip = bin_of_px(s.tip_px);
     s.begin = s.end = s.tip;
     for (int i = l; i <= r; ++i) {
@@ -287,9 +284,62 @@ std::vector<FingerSegment> FindFingersLasso(const CenterDistanceCurve& curve, co
       s.begin = std::min(s.begin, bin_of(idx(i)));
       s.end = std::max(s.end, bin_of(idx(i)));
     }
+    return s;
+  };
+  for (int p : peaks) {
+    if (taken[p] || near_wrist(p)) continue;
+    int l = p, r = p;
+    sweep(p, params.rope_length, params.rise_eps, -1.0, l, r);
+    const cv::Point2d mid = 0.5 * (pt[idx(l)] + pt[idx(r)]);
+    const double length = cv::norm(pt[p] - mid) / curve.radius_px;
+    if (length < params.min_height) continue;
+    std::vector<cv::Point2f> poly;
+    for (int i = l; i <= r; ++i) poly.emplace_back(pt[idx(i)]);
+    const double area = cv::contourArea(poly) / (curve.radius_px * curve.radius_px);
+    if (area / length < params.min_mean_width * params.rope_length) continue;
+    FingerSegment s = take_finger(l, r, p, length);
     // The FEMD weight: the pillar's area in palm radii squared, over the ring of radius ~ tip.
     s.area = area / std::max(1.0, s.tip_distance);
     out.push_back(s);
+  }
+  // Touching fingers (a flat hand, fingers held together): the rope hangs on the block's outer
+  // fingers only; an inner finger's tip is a peak left over between two notches. A peak left over
+  // is a finger when it reaches block_ratio of the farthest accepted tip, both sides fall by
+  // notch_depth to a notch (or an accepted finger) within 1.5 finger widths of it, the notches lie a
+  // finger's width apart, and it is at least 0.7 finger widths from every accepted tip. Finger
+  // widths in metres when the depth is metric (the palm radius in pixels is unsteady on a flat
+  // hand, whose adducted thumb widens the palm), else in palm radii.
+  if (params.block_ratio > 0 && !out.empty()) {
+    double d_max = 0;
+    for (const FingerSegment& s : out) d_max = std::max(d_max, s.tip_distance);
+    const double finger_px = curve.metres_per_px > 0 ? params.finger_width_m / curve.metres_per_px
+                                                     : params.finger_width * curve.radius_px;
+    for (int p : peaks) {
+      if (taken[p] || near_wrist(p) || d[p] < std::max(params.min_tip, params.block_ratio * d_max)) continue;
+      auto walk_down = [&](int step) {
+        int q = p;
+        while (valid(q + step) && !taken[idx(q + step)] && d[idx(q + step)] <= d[idx(q)] + params.rise_eps &&
+               cv::norm(pt[idx(q + step)] - pt[p]) <= 1.5 * finger_px) {
+          q += step;
+        }
+        return q;
+      };
+      const int l = walk_down(-1), r = walk_down(+1);
+      const double notch_l = d[p] - d[idx(l)], notch_r = d[p] - d[idx(r)];
+      // A notch shallower than kMinNotchPx is the contour's noise (a small, far hand's outline).
+      const double notch_min = std::max(params.notch_depth, kMinNotchPx / curve.radius_px);
+      if (notch_l < notch_min || notch_r < notch_min) continue;
+      const double width = cv::norm(pt[idx(l)] - pt[idx(r)]);
+      if (width < 0.5 * finger_px || width > 1.6 * finger_px) continue;
+      bool apart = true;
+      for (const FingerSegment& s : out) apart = apart && cv::norm(s.tip_px - pt[p]) >= 0.7 * finger_px;
+      if (!apart) continue;
+      FingerSegment s = take_finger(l, r, p, std::min(notch_l, notch_r));
+      std::vector<cv::Point2f> poly;
+      for (int i = l; i <= r; ++i) poly.emplace_back(pt[idx(i)]);
+      s.area = cv::contourArea(poly) / (curve.radius_px * curve.radius_px) / std::max(1.0, s.tip_distance);
+      out.push_back(s);
+    }
   }
   if (params.split_wide) {
     for (int p : peaks) {

@@ -37,6 +37,9 @@ void WriteParams(cv::FileStorage& fs, const GestureClassifierParams& p) {
   fs << "wide_rope_length" << p.fingers.wide_rope_length;
   fs << "wide_rise_eps" << p.fingers.wide_rise_eps;
   fs << "wide_base" << p.fingers.wide_base;
+  fs << "block_ratio" << p.fingers.block_ratio;
+  fs << "notch_depth" << p.fingers.notch_depth;
+  fs << "finger_width_m" << p.fingers.finger_width_m;
   fs << "femd_beta" << p.femd.beta;
   fs << "femd_templates_per_class" << p.femd_templates_per_class;
   fs << "relative_depth_scale" << p.moments.relative_depth_scale;
@@ -114,6 +117,10 @@ GestureClassifierParams ReadParams(const cv::FileNode& n, const std::string& whe
   Get(n, "wide_rope_length", p.fingers.wide_rope_length);
   Get(n, "wide_rise_eps", p.fingers.wide_rise_eps);
   Get(n, "wide_base", p.fingers.wide_base);
+  p.fingers.block_ratio = 0;  // files before the touching-finger pass have no key: off, as trained
+  Get(n, "block_ratio", p.fingers.block_ratio);
+  Get(n, "notch_depth", p.fingers.notch_depth);
+  Get(n, "finger_width_m", p.fingers.finger_width_m);
   Get(n, "femd_beta", p.femd.beta);
   Get(n, "femd_templates_per_class", p.femd_templates_per_class);
   Get(n, "relative_depth_scale", p.moments.relative_depth_scale);

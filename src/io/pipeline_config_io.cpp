@@ -288,6 +288,9 @@ void Visit(V& v, FingerParams& p) {
   v.Field("tip_band", p.tip_band);
   v.Field("wrist_margin_deg", p.wrist_margin_deg);
   v.Field("max_fingers", p.max_fingers);
+  v.Field("block_ratio", p.block_ratio);
+  v.Field("notch_depth", p.notch_depth);
+  v.Field("finger_width_m", p.finger_width_m);
 }
 template <class V>
 void Visit(V& v, PointingParams& p) {
